@@ -1,0 +1,117 @@
+"""The FastAPI app: the scenes (GLB bytes and their poses), the shared constants, and a status page."""
+
+from __future__ import annotations
+
+import html
+from functools import lru_cache
+from pathlib import Path
+
+from fastapi import FastAPI, HTTPException
+from fastapi.responses import FileResponse, HTMLResponse
+
+from . import __version__, shared
+from .scenes import registry
+
+SHARED_FILES = ("constants.json", "camera.schema.json")
+
+
+class SceneCatalog:
+    """The scenes this server offers: the built-ins plus, optionally, one user file (by its stem)."""
+
+    def __init__(self, default_scene: str):
+        self.extra: dict[str, Path] = {}
+        if default_scene in registry.BUILTIN:
+            self.default = default_scene
+        else:
+            path = registry.resolve(default_scene)
+            self.default = path.stem
+            self.extra[path.stem] = path
+        self.path(self.default)  # fail at start-up, not on the first request, if it cannot load
+
+    def names(self) -> list[str]:
+        return [*registry.BUILTIN, *self.extra]
+
+    def path(self, name: str) -> Path:
+        if name in self.extra:
+            return self.extra[name]
+        if name not in registry.BUILTIN:
+            raise HTTPException(status_code=404, detail=f"unknown scene {name!r}; known: {', '.join(self.names())}")
+        return registry.builtin_path(name)
+
+    def summary(self, name: str) -> dict:
+        return {"name": name, "default": name == self.default, "url": f"/scenes/{name}.glb",
+                "description": registry.describe(name) if name in registry.BUILTIN else str(self.extra[name].name),
+                "poses": list(registry.builtin_poses(name)) if name in registry.BUILTIN else None}
+
+    def details(self, name: str) -> dict:
+        return {**self.summary(name), **_scene_facts(self.path(name))}
+
+
+@lru_cache(maxsize=16)
+def _scene_facts(path: Path) -> dict:
+    from .gltf import load_gltf
+
+    scene = load_gltf(path)
+    return {
+        "triangles": scene.triangle_count,
+        "meshes": len(scene.meshes),
+        "lights": [{"name": l.name, "type": l.kind} for l in scene.lights],
+        "emissive_materials": [m.name for m in scene.materials if m.is_emissive],
+        "environment": scene.environment["type"] if scene.environment else None,
+        "poses": {name: cam.model_dump() for name, cam in scene.poses.items()},
+        "camera_paths": list(scene.camera_paths),
+        "warnings": scene.warnings,
+    }
+
+
+def _status_page(catalog: SceneCatalog) -> str:
+    rows = "".join(
+        f"<tr><td><a href='/api/scenes/{html.escape(n)}'>{html.escape(n)}</a>{' (default)' if n == catalog.default else ''}</td>"
+        f"<td>{html.escape(catalog.summary(n)['description'])}</td><td><a href='/scenes/{html.escape(n)}.glb'>GLB</a></td></tr>"
+        for n in catalog.names()
+    )
+    return f"""<!doctype html><html lang="en"><head><meta charset="utf-8"><title>SRSSIS-web</title>
+<style>body{{font:15px system-ui,sans-serif;max-width:60em;margin:2em auto}}td,th{{padding:.2em .8em;text-align:left}}</style></head>
+<body><h1>SRSSIS-web {__version__}</h1>
+<p>Server for super-resolution screen-space irradiance sampling. The Three.js client is not served yet;
+this page lists what the server has.</p>
+<h2>Scenes</h2><table><tr><th>name</th><th>description</th><th>file</th></tr>{rows}</table>
+<h2>JSON API</h2><ul>
+<li><a href="/api/health">/api/health</a></li>
+<li><a href="/api/scenes">/api/scenes</a>: the scenes and their poses; <code>/api/scenes/NAME</code>: details, poses as camera states</li>
+<li><code>/scenes/NAME.glb</code>: the scene file both halves render</li>
+<li><a href="/shared/constants.json">/shared/constants.json</a>, <a href="/shared/camera.schema.json">/shared/camera.schema.json</a>: the shared conventions</li>
+<li><a href="/docs">/docs</a>: OpenAPI</li></ul></body></html>"""
+
+
+def create_app(default_scene: str = registry.DEFAULT_SCENE) -> FastAPI:
+    catalog = SceneCatalog(default_scene)
+    app = FastAPI(title="SRSSIS-web", version=__version__)
+
+    @app.get("/", response_class=HTMLResponse)
+    def index() -> str:
+        return _status_page(catalog)
+
+    @app.get("/api/health")
+    def health() -> dict:
+        return {"status": "ok", "version": __version__, "default_scene": catalog.default}
+
+    @app.get("/api/scenes")
+    def list_scenes() -> list[dict]:
+        return [catalog.summary(n) for n in catalog.names()]
+
+    @app.get("/api/scenes/{name}")
+    def scene_details(name: str) -> dict:
+        return catalog.details(name)
+
+    @app.get("/scenes/{name}.glb")
+    def scene_file(name: str) -> FileResponse:
+        return FileResponse(catalog.path(name), media_type="model/gltf-binary")
+
+    @app.get("/shared/{filename}")
+    def shared_file(filename: str) -> FileResponse:
+        if filename not in SHARED_FILES:
+            raise HTTPException(status_code=404, detail=f"no shared file {filename!r}")
+        return FileResponse(shared.SHARED_DIR / filename, media_type="application/json")
+
+    return app

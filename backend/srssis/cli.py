@@ -1,0 +1,150 @@
+"""The `srssis` command line: list scenes, render a sample frame, serve the app."""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Optional
+
+import click
+import typer
+from pydantic import ValidationError
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from . import SrssisError
+from .camera import Camera
+from .scenes import registry
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="SRSSIS-web: super-resolution screen-space irradiance sampling.")
+err = Console(stderr=True)
+
+PASS_SPP = 32  # progressive passes of this many paths per pixel keep kernels compiled once
+
+
+def _validation_message(exc: ValidationError) -> str:
+    first = exc.errors()[0]
+    where = ".".join(str(p) for p in first["loc"]) or "camera"
+    return f"{where}: {first['msg']}"
+
+
+def _camera(data, source: str) -> Camera:
+    try:
+        return Camera.model_validate(data)
+    except ValidationError as exc:
+        raise SrssisError(f"{source}: invalid camera ({_validation_message(exc)})") from None
+
+
+def load_camera_file(path: Path, pose: str | None) -> Camera:
+    """A JSON file holding one camera state, or named states ({"poses": {...}} or {name: state})."""
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SrssisError(f"{path}: no such file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SrssisError(f"{path}: not valid JSON ({exc})") from None
+    if isinstance(data, dict) and "matrixWorld" in data:
+        return _camera(data, str(path))
+    named = data.get("poses", data) if isinstance(data, dict) else None
+    if not isinstance(named, dict) or not named:
+        raise SrssisError(f"{path}: expected a camera state or an object of named camera states")
+    if pose is None:
+        if len(named) > 1:
+            raise SrssisError(f"{path} holds several poses ({', '.join(named)}): choose one with --pose")
+        pose = next(iter(named))
+    if pose not in named:
+        raise SrssisError(f"{path}: no pose {pose!r} (has: {', '.join(named)})")
+    return _camera(named[pose], f"{path} pose {pose!r}")
+
+
+@app.command()
+def scenes() -> None:
+    """List the built-in scenes and their named poses."""
+    table = Table("scene", "poses", "description")
+    for name in registry.BUILTIN:
+        table.add_row(name, ", ".join(registry.builtin_poses(name)), registry.describe(name))
+    Console().print(table)
+
+
+def _pick_camera(scene, camera_file: Optional[Path], pose: Optional[str]) -> Camera:
+    if camera_file is not None:
+        return load_camera_file(camera_file, pose)
+    if pose is None:
+        raise SrssisError("give --pose NAME or --camera FILE.json")
+    if pose not in scene.poses:
+        raise SrssisError(f"scene {scene.path.name} has no pose {pose!r} (has: {', '.join(scene.poses) or 'none'})")
+    return scene.poses[pose]
+
+
+@app.command()
+def render(
+    scene: str = typer.Option(..., help="Built-in scene name or path to a .glb/.gltf file."),
+    pose: Optional[str] = typer.Option(None, help="Named pose: of the scene, or of the --camera file."),
+    camera: Optional[Path] = typer.Option(None, help="JSON file with a camera state (or named states)."),
+    width: int = typer.Option(..., help="Sample width in pixels."),
+    height: int = typer.Option(..., help="Sample height in pixels."),
+    spp: int = typer.Option(16, help="Paths per pixel."),
+    seed: int = typer.Option(0, min=0, max=2**32 - 1),
+    max_depth: int = typer.Option(8, min=1, max=64, help="Path length limit."),
+    out: Path = typer.Option(..., help="Output folder."),
+) -> None:
+    """Render one sample frame: radiance, irradiance (eq. 4), its 8-bit encoding, albedo, depth, normal."""
+    from .gltf import load_gltf
+    from .sample_io import write_sample
+    from .sampler import Sampler, check_resolution
+
+    check_resolution(width, height, spp)
+    scene_data = load_gltf(registry.resolve(scene))
+    cam = _pick_camera(scene_data, camera, pose)
+    sampler = Sampler(scene_data, max_depth=max_depth)
+    passes = [PASS_SPP] * (spp // PASS_SPP) + ([spp % PASS_SPP] if spp % PASS_SPP else [])
+    with Progress(TextColumn("[bold]render[/] {task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} spp"),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True, disable=len(passes) < 2) as progress:
+        task = progress.add_task(f"{width}x{height}", total=spp)
+        sample = sampler.render(cam, width, height, passes[0], seed)
+        progress.advance(task, passes[0])
+        for n in passes[1:]:
+            sample = sampler.refine(sample, n)
+            progress.advance(task, n)
+    meta = write_sample(out, sample, scene)
+    err.print(f"wrote {out}/ ({width}x{height}, {spp} spp, Imax {meta['imax']:.3g}, {meta['render_ms']:.0f} ms, {meta['variant']})")
+
+
+@app.command()
+def serve(
+    host: str = typer.Option("127.0.0.1"),
+    port: int = typer.Option(8000, min=1, max=65535),
+    scene: str = typer.Option(registry.DEFAULT_SCENE, help="Default scene: built-in name or .glb/.gltf path."),
+) -> None:
+    """Serve the web client, the scenes and the JSON API."""
+    import uvicorn
+
+    from .api import create_app
+
+    uvicorn.run(create_app(default_scene=scene), host=host, port=port, log_level="info")
+
+
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    try:
+        app(args=argv, standalone_mode=False)
+    except SrssisError as exc:
+        print(f"srssis: error: {exc}", file=sys.stderr)
+        return 2
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except click.exceptions.Abort:
+        print("srssis: aborted", file=sys.stderr)
+        return 130
+    except click.ClickException as exc:
+        print(f"srssis: error: {exc.format_message()}", file=sys.stderr)
+        return exc.exit_code or 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
