@@ -7,7 +7,7 @@ import numpy as np
 import pygltflib
 import pytest
 
-from conftest import checker, quad
+from scene_fixtures import checker, quad
 from srssis.gltf import GltfError, load_gltf, srgb_to_linear
 from srssis.scenes.gltf_builder import GltfBuilder
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import CHECKER_SRGB, checker, quad
+from scene_fixtures import CHECKER_SRGB, checker, quad
 from srssis.camera import Camera
 from srssis.gltf import srgb_to_linear
 from srssis.sampler import Sampler, estimate_irradiance
@@ -150,3 +150,25 @@ def test_black_surfaces_borrow_irradiance_from_valid_neighbours():
     irr, valid = estimate_irradiance(L, np.zeros_like(L), alb, hit)
     assert valid.all()
     np.testing.assert_allclose(irr, 0.4, rtol=1e-6)
+
+
+def test_spot_and_directional_lights_point_where_glTF_says(tmp_path):
+    b = GltfBuilder()
+    grey = b.add_material("grey", base_color=(0.5, 0.5, 0.5))
+    b.add_mesh("floor", *quad((-3, 0, 3), (6, 0, 0), (0, 0, -6)), material=grey)
+    b.add_spot_light("spot", (1.5, 2.0, 0), (0, -1, 0), (1, 1, 1), 20.0, 0.15, 0.25)
+    sun = np.array([0.0, -1.0, -1.0]) / math.sqrt(2)
+    b.add_directional_light("sun", sun, (1, 1, 1), 2.0)
+    path = tmp_path / "lights.glb"
+    path.write_bytes(b.to_glb())
+    cam = Camera.look_at((0, 6, 0.01), (0, 0, 0), up=(0, 0, -1), fov=60)
+    s = Sampler(path).render(cam, 48, 48, spp=1024, seed=1)  # each path picks one of the two lights
+    irr = s.irradiance.mean(-1)
+
+    def at(x, z):
+        d = np.linalg.norm(s.position[..., [0, 2]] - [x, z], axis=-1)
+        return float(np.mean(irr[(d < 0.12) & s.hit]))
+
+    sun_only = 2.0 * math.cos(math.radians(45)) / math.pi
+    assert at(-1.5, 0) == pytest.approx(sun_only, rel=0.05)  # outside the cone: the sun alone
+    assert at(1.5, 0) == pytest.approx(sun_only + 20.0 / (math.pi * 4.0), rel=0.05)  # under the spot

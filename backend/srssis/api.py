@@ -8,11 +8,15 @@ from pathlib import Path
 
 from fastapi import FastAPI, HTTPException
 from fastapi.responses import FileResponse, HTMLResponse
+from fastapi.staticfiles import StaticFiles
 
 from . import __version__, shared
 from .scenes import registry
 
 SHARED_FILES = ("constants.json", "camera.schema.json")
+ROOT = Path(__file__).resolve().parents[2]
+# The client's own modules and the npm packages it imports: served locally, never from a CDN.
+STATIC_MOUNTS = {"/web": ROOT / "web", "/vendor/three": ROOT / "node_modules" / "three", "/vendor/lil-gui": ROOT / "node_modules" / "lil-gui" / "dist"}
 
 
 class SceneCatalog:
@@ -44,7 +48,8 @@ class SceneCatalog:
                 "poses": list(registry.builtin_poses(name)) if name in registry.BUILTIN else None}
 
     def details(self, name: str) -> dict:
-        return {**self.summary(name), **_scene_facts(self.path(name))}
+        path = self.path(name)
+        return {**self.summary(name), **_scene_facts(path)}
 
 
 @lru_cache(maxsize=16)
@@ -81,7 +86,8 @@ this page lists what the server has.</p>
 <li><a href="/api/scenes">/api/scenes</a>: the scenes and their poses; <code>/api/scenes/NAME</code>: details, poses as camera states</li>
 <li><code>/scenes/NAME.glb</code>: the scene file both halves render</li>
 <li><a href="/shared/constants.json">/shared/constants.json</a>, <a href="/shared/camera.schema.json">/shared/camera.schema.json</a>: the shared conventions</li>
-<li><a href="/docs">/docs</a>: OpenAPI</li></ul></body></html>"""
+<li><a href="/docs">/docs</a>: OpenAPI</li>
+<li><a href="/web/inspect.html?scene={html.escape(catalog.default)}">/web/inspect.html?scene=NAME</a>: the scene as three.js loads it</li></ul></body></html>"""
 
 
 def create_app(default_scene: str = registry.DEFAULT_SCENE) -> FastAPI:
@@ -114,4 +120,7 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE) -> FastAPI:
             raise HTTPException(status_code=404, detail=f"no shared file {filename!r}")
         return FileResponse(shared.SHARED_DIR / filename, media_type="application/json")
 
+    for url, folder in STATIC_MOUNTS.items():
+        if folder.is_dir():
+            app.mount(url, StaticFiles(directory=folder), name=url.strip("/"))
     return app

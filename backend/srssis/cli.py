@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-import click
 import typer
 from pydantic import ValidationError
 from rich.console import Console
@@ -135,14 +134,15 @@ def main(argv: list[str] | None = None) -> int:
     except SrssisError as exc:
         print(f"srssis: error: {exc}", file=sys.stderr)
         return 2
-    except click.exceptions.Exit as exc:
+    except typer.Exit as exc:
         return exc.exit_code
-    except click.exceptions.Abort:
+    except typer.Abort:
         print("srssis: aborted", file=sys.stderr)
         return 130
-    except click.ClickException as exc:
-        print(f"srssis: error: {exc.format_message()}", file=sys.stderr)
-        return exc.exit_code or 2
+    except typer.TyperException as exc:  # typer's own usage errors (it vendors click)
+        message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
+        print(f"srssis: error: {message}", file=sys.stderr)
+        return getattr(exc, "exit_code", 2) or 2
     return 0
 
 

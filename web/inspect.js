@@ -1,0 +1,24 @@
+// Scene inspector page: loads /scenes/NAME.glb (?scene=NAME) and exposes what it found as
+// window.srssisInspect for tests and scripts.
+import { loadScene, previewRenderer } from './scene.js';
+import { cameraFromState, projectToWindow } from './camera.js';
+
+const params = new URLSearchParams(location.search);
+const name = params.get('scene') || 'cornell';
+const size = Number(params.get('size') || 384);
+const status = document.getElementById('status');
+
+async function main() {
+  const { scene, poses, info } = await loadScene(`/scenes/${encodeURIComponent(name)}.glb`);
+  const pose = poses.default || Object.values(poses)[0];
+  const renderer = previewRenderer(document.getElementById('view'), size, size);
+  if (pose) renderer.render(scene, cameraFromState({ ...pose, aspect: 1 }));
+  document.getElementById('info').textContent = JSON.stringify({ scene: name, ...info, poses: Object.keys(poses) }, null, 2);
+  status.textContent = `${name}: ${info.triangles} triangles`;
+  return { name, info, poses, projectToWindow };
+}
+
+window.srssisInspect = main().catch((error) => {
+  status.textContent = `error: ${error.message}`;
+  throw error;
+});
