@@ -7,7 +7,7 @@ import pytest
 
 from scene_fixtures import CHECKER_SRGB, checker, quad
 from srssis.camera import Camera
-from srssis.gltf import srgb_to_linear
+from srssis.gltf import load_gltf, srgb_to_linear
 from srssis.sampler import Sampler, estimate_irradiance
 from srssis.scenes.gltf_builder import GltfBuilder
 from srssis.variant import select_variant
@@ -172,3 +172,18 @@ def test_spot_and_directional_lights_point_where_glTF_says(tmp_path):
     sun_only = 2.0 * math.cos(math.radians(45)) / math.pi
     assert at(-1.5, 0) == pytest.approx(sun_only, rel=0.05)  # outside the cone: the sun alone
     assert at(1.5, 0) == pytest.approx(sun_only + 20.0 / (math.pi * 4.0), rel=0.05)  # under the spot
+
+
+def test_irradiance_carries_no_texture_on_the_rooms_brick_wall():
+    """eq. 4 divides the albedo out: radiance follows the bricks, irradiance does not."""
+    from srssis.scenes import registry
+
+    scene = load_gltf(registry.builtin_path("room"))
+    s = Sampler(scene).render(scene.poses["default"], 100, 100, spp=32, seed=1)
+    back = s.position[..., 2][s.hit].min()
+    wall = s.hit & (s.normal[..., 2] > 0.99) & (s.position[..., 2] < back + 0.01)
+    assert wall.sum() > 2000
+    albedo, radiance, irradiance = (a.mean(-1)[wall] for a in (s.albedo, s.radiance, s.irradiance))
+    assert albedo.std() / albedo.mean() > 0.15  # the wall is textured
+    assert np.corrcoef(albedo, radiance)[0, 1] > 0.2
+    assert abs(np.corrcoef(albedo, irradiance)[0, 1]) < 0.08

@@ -67,9 +67,16 @@ def resolve(name_or_path: str) -> Path:
 
 
 def pose_camera(spec: dict, aspect: float = 1.0, near: float = 0.05, far: float = 100.0) -> Camera:
-    return Camera.look_at(spec["eye"], spec["target"], spec.get("up", (0, 1, 0)), fov=spec["fov"],
-                          aspect=aspect, near=spec.get("near", near), far=spec.get("far", far),
-                          roll_deg=spec.get("roll", 0.0))
+    return Camera.look_at(
+        spec["eye"],
+        spec["target"],
+        spec.get("up", (0, 1, 0)),
+        fov=spec["fov"],
+        aspect=aspect,
+        near=spec.get("near", near),
+        far=spec.get("far", far),
+        roll_deg=spec.get("roll", 0.0),
+    )
 
 
 def builtin_poses(name: str) -> dict[str, dict]:
