@@ -187,3 +187,24 @@ def test_irradiance_carries_no_texture_on_the_rooms_brick_wall():
     assert albedo.std() / albedo.mean() > 0.15  # the wall is textured
     assert np.corrcoef(albedo, radiance)[0, 1] > 0.2
     assert abs(np.corrcoef(albedo, irradiance)[0, 1]) < 0.08
+
+
+@pytest.mark.parametrize("kind", ["constant", "image"])
+def test_environment_lights_the_scene_and_fills_the_sky(tmp_path, kind):
+    b = GltfBuilder()
+    white = b.add_material("white", base_color=(0.6, 0.6, 0.6))
+    b.add_mesh("floor", *quad((-50, 0, 50), (100, 0, 0), (0, 0, -100)), material=white)
+    if kind == "constant":
+        b.set_environment(constant=(0.25, 0.5, 1.0), strength=2.0)
+    else:  # a uniform image (sRGB 188 ≈ linear 0.5): same integral as a constant, through the image path
+        b.set_environment(image=b.add_texture(np.full((16, 32, 3), 188, np.uint8), "sky"), strength=1.0)
+    path = tmp_path / f"{kind}.glb"
+    path.write_bytes(b.to_glb())
+    cam = Camera.look_at((0, 1.5, 0), (0, 1.6, -4), fov=70)  # half floor, half sky
+    s = Sampler(path).render(cam, 48, 48, spp=128, seed=2)
+    sky = np.array([0.5, 1.0, 2.0]) if kind == "constant" else np.full(3, float(srgb_to_linear(np.array(188 / 255))))
+    np.testing.assert_allclose(np.median(s.emission[~s.hit], axis=0), sky, rtol=1e-3)
+    assert not s.valid[~s.hit & (s.albedo.max(-1) == 0)].any()
+    # an open floor under a uniform sky receives E = π·L, so eq. 4 gives I = L
+    near = s.hit & (np.linalg.norm(s.position - [0, 0, -1.5], axis=-1) < 1.2)
+    np.testing.assert_allclose(s.irradiance[near].mean(0), sky, rtol=0.05)

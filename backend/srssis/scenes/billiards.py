@@ -80,11 +80,9 @@ def _materials(b: GltfBuilder) -> dict[str, int]:
 
 def _room(b: GltfBuilder, m: dict[str, int]) -> None:
     lo, hi = (-HALF_X, 0.0, -HALF_Z), (HALF_X, HEIGHT, HALF_Z)
-    everything = ("+x", "-x", "+y", "-y", "+z", "-z")
 
     def faces(keep, material, tile):
-        mesh = P.box(lo, hi, inward=True, divisions=16, uv_tile=tile, omit=[f for f in everything if f not in keep])
-        b.add_mesh(f"room_{material}", *mesh, material=m[material])
+        b.add_mesh(f"room_{material}", *P.room_faces(lo, hi, keep, tile), material=m[material])
 
     faces(("-y",), "floor", 1.6)
     faces(("+y",), "plaster", 2.0)

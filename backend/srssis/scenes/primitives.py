@@ -166,6 +166,12 @@ def box(
     return merge(faces)
 
 
+def room_faces(lo, hi, keep: Sequence[str], uv_tile: float | None = None, divisions: int = 16) -> Mesh:
+    """Some inward faces of a room's box (floor "-y", ceiling "+y", walls), so that each surface
+    can carry its own material."""
+    return box(lo, hi, inward=True, divisions=divisions, uv_tile=uv_tile, omit=[f for f in _BOX_FACES if f not in keep])
+
+
 def centered_box(center, size, **kwargs) -> Mesh:
     c, s = np.asarray(center, dtype=np.float64), np.asarray(size, dtype=np.float64) / 2
     return box(c - s, c + s, **kwargs)
