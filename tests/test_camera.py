@@ -67,6 +67,7 @@ def test_mitsuba_points_land_where_webgl_projects_them(eye, target, fov, roll, w
     predicted = window_to_image(project(cam, centres, width, height)[:, :2], height)
     measured = _centroids(image, predicted)
     err = np.linalg.norm(measured - predicted, axis=1)
+    print(f"parity max error {err.max():.3f} px")
     assert err.max() < 0.25, f"max {err.max():.3f} px: {np.round(err, 3)}"
     np.testing.assert_allclose(view_depth(cam, centres), np.linspace(2.5, 7.0, 9), rtol=1e-9)
 

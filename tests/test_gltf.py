@@ -126,6 +126,7 @@ def test_invalid_files_name_the_file_and_the_problem(write_glb, payload, needle)
         (lambda g: setattr(g.accessors[g.meshes[0].primitives[0].indices], "count", 999), "accessor"),
         (lambda g: setattr(g.meshes[0].primitives[0], "material", 7), "material 7"),
         (lambda g: setattr(g.bufferViews[0], "byteLength", 10**9), "bufferView"),
+        (lambda g: (setattr(g.accessors[0], "bufferView", None), setattr(g.accessors[0], "count", 10**12)), "implausible count"),
     ],
 )
 def test_unsupported_or_inconsistent_content_is_an_error(write_glb, change, needle):

@@ -118,13 +118,38 @@ def serve(
     host: str = typer.Option("127.0.0.1"),
     port: int = typer.Option(8000, min=1, max=65535),
     scene: str = typer.Option(registry.DEFAULT_SCENE, help="Default scene: built-in name or .glb/.gltf path."),
+    open_browser: bool = typer.Option(False, "--open", help="Open the page in a browser once serving (needs a display)."),
 ) -> None:
     """Serve the web client, the scenes and the JSON API."""
     import uvicorn
 
     from .api import create_app
 
-    uvicorn.run(create_app(default_scene=scene), host=host, port=port, log_level="info")
+    app_ = create_app(default_scene=scene)
+    if open_browser:
+        _open_when_up(f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/")
+    uvicorn.run(app_, host=host, port=port, log_level="info")
+
+
+def _open_when_up(url: str) -> None:
+    import os
+    import threading
+    import urllib.request
+    import webbrowser
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or sys.platform == "darwin"):
+        return  # no screen: a text-mode browser must not take over the terminal
+
+    def wait_and_open():
+        for _ in range(100):
+            try:
+                urllib.request.urlopen(url + "api/health", timeout=1)
+                webbrowser.open(url)
+                return
+            except OSError:
+                threading.Event().wait(0.2)
+
+    threading.Thread(target=wait_and_open, daemon=True).start()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -35,6 +35,7 @@ _COMPONENT_DTYPES = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uin
 _TYPE_SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 _WRAP_MODES = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
 TRIANGLES = 4
+MAX_ACCESSOR_COUNT = 1 << 27  # a zero-filled accessor has no data to bound its size
 
 
 @dataclass
@@ -177,6 +178,8 @@ class _Reader:
             self.fail(f"accessor {index} has an invalid componentType/type ({acc.componentType}, {acc.type})")
         dtype = np.dtype(_COMPONENT_DTYPES[acc.componentType]).newbyteorder("<")
         width = _TYPE_SIZES[acc.type]
+        if not 0 <= (acc.count or 0) <= MAX_ACCESSOR_COUNT:
+            self.fail(f"accessor {index} has an implausible count {acc.count}")
         if acc.bufferView is None:
             out = np.zeros((acc.count, width), dtype)
         else:
