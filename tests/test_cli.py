@@ -35,7 +35,7 @@ def test_render_writes_every_output(cornell):
     for name in ("radiance.exr", "radiance.png", "irradiance.exr", "encoded.png", "albedo.png", "depth.exr", "normal.exr", "meta.json"):
         assert (out / name).stat().st_size > 0, name
     meta = json.loads((out / "meta.json").read_text())
-    for key in ("camera", "width", "height", "spp", "seed", "imax", "a", "b", "render_ms", "variant"):
+    for key in ("camera", "width", "height", "spp", "seed", "max_depth", "imax", "a", "b", "mean_irradiance", "render_ms", "variant"):
         assert key in meta
     assert (meta["width"], meta["height"], meta["spp"]) == (150, 150, 16)
     assert seconds < 60  # "in seconds": generous, as this machine is shared

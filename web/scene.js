@@ -5,8 +5,11 @@ import { cameraState } from './camera.js';
 
 export async function loadScene(url) {
   const gltf = await new GLTFLoader().loadAsync(url);
-  gltf.scene.updateMatrixWorld(true);
-  return { gltf, scene: gltf.scene, poses: posesOf(gltf), info: describe(gltf) };
+  // A THREE.Scene (GLTFLoader gives a Group): only a Scene honours overrideMaterial.
+  const scene = new THREE.Scene();
+  scene.add(gltf.scene);
+  scene.updateMatrixWorld(true);
+  return { gltf, scene, poses: posesOf(gltf), info: describe(gltf) };
 }
 
 // glTF cameras are the scene's named poses, as on the server (srssis.gltf).

@@ -1,17 +1,24 @@
-"""The FastAPI app: the scenes (GLB bytes and their poses), the shared constants, and a status page."""
+"""The FastAPI app: the scenes (GLB bytes and their poses), the shared constants, still sample
+frames rendered on request, and a status page."""
 
 from __future__ import annotations
 
 import html
+import math
+from contextlib import asynccontextmanager
 from functools import lru_cache
 from pathlib import Path
 
-from fastapi import FastAPI, HTTPException
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi import FastAPI, HTTPException, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.concurrency import run_in_threadpool
 
-from . import __version__, shared
+from . import SrssisError, __version__, shared
 from .scenes import registry
+from .still import RenderService, SampleRequest, ServiceBusy, StillRequest, sample_response
 
 SHARED_FILES = ("constants.json", "camera.schema.json")
 ROOT = Path(__file__).resolve().parents[2]
@@ -85,14 +92,41 @@ this page lists what the server has.</p>
 <li><a href="/api/health">/api/health</a></li>
 <li><a href="/api/scenes">/api/scenes</a>: the scenes and their poses; <code>/api/scenes/NAME</code>: details, poses as camera states</li>
 <li><code>/scenes/NAME.glb</code>: the scene file both halves render</li>
+<li><code>POST /api/sample</code> <code>{{"scene", "camera", "width", "height", "spp", "seed", "max_depth"}}</code>: one sample
+frame rendered now, as <code>{{"meta", "encoded" (PNG data URL), "mean_irradiance"}}</code></li>
 <li><a href="/shared/constants.json">/shared/constants.json</a>, <a href="/shared/camera.schema.json">/shared/camera.schema.json</a>: the shared conventions</li>
 <li><a href="/docs">/docs</a>: OpenAPI</li>
 <li><a href="/web/inspect.html?scene={html.escape(catalog.default)}">/web/inspect.html?scene=NAME</a>: the scene as three.js loads it</li></ul></body></html>"""
 
 
-def create_app(default_scene: str = registry.DEFAULT_SCENE) -> FastAPI:
+def _json_safe(value):
+    """NaN and infinities (which a request may carry: Python's JSON parser accepts them) as strings."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
+    # FastAPI's own handler echoes the invalid input, and fails on a NaN in it (500 instead of 422)
+    return JSONResponse(status_code=422, content={"detail": _json_safe(jsonable_encoder(exc.errors()))})
+
+
+def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: RenderService | None = None) -> FastAPI:
     catalog = SceneCatalog(default_scene)
-    app = FastAPI(title="SRSSIS-web", version=__version__)
+    service = render_service if render_service is not None else RenderService()
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI):
+        yield
+        service.close()
+
+    app = FastAPI(title="SRSSIS-web", version=__version__, lifespan=lifespan)
+    app.state.catalog, app.state.render_service = catalog, service
+    app.add_exception_handler(RequestValidationError, _validation_error)
 
     @app.get("/", response_class=HTMLResponse)
     def index() -> str:
@@ -113,6 +147,21 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE) -> FastAPI:
     @app.get("/scenes/{name}.glb")
     def scene_file(name: str) -> FileResponse:
         return FileResponse(catalog.path(name), media_type="model/gltf-binary")
+
+    @app.post("/api/sample")
+    async def sample(body: SampleRequest) -> dict:
+        """One sample frame of a catalog scene: meta.json, encoded.png (as a data URL) and the mean
+        irradiance, exactly as `srssis render` writes them for the same inputs."""
+        path = await run_in_threadpool(catalog.path, body.scene)  # 404; a built-in may be generated first
+        request = StillRequest.from_body(body, path)
+        try:
+            request.check()
+            frame = await service.render(request)
+        except ServiceBusy as exc:
+            raise HTTPException(status_code=503, detail=str(exc), headers={"Retry-After": "1"}) from None
+        except SrssisError as exc:
+            raise HTTPException(status_code=400, detail=str(exc)) from None
+        return sample_response(frame)
 
     @app.get("/shared/{filename}")
     def shared_file(filename: str) -> FileResponse:

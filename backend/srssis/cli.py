@@ -22,8 +22,6 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
                   help="SRSSIS-web: super-resolution screen-space irradiance sampling.")
 err = Console(stderr=True)
 
-PASS_SPP = 32  # progressive passes of this many paths per pixel keep kernels compiled once
-
 
 def _validation_message(exc: ValidationError) -> str:
     first = exc.errors()[0]
@@ -88,27 +86,23 @@ def render(
     height: int = typer.Option(..., help="Sample height in pixels."),
     spp: int = typer.Option(16, help="Paths per pixel."),
     seed: int = typer.Option(0, min=0, max=2**32 - 1),
-    max_depth: int = typer.Option(8, min=1, max=64, help="Path length limit."),
+    max_depth: int = typer.Option(8, min=1, max=64, help="Path length limit (max_depth of Mitsuba's path integrator)."),
     out: Path = typer.Option(..., help="Output folder."),
 ) -> None:
     """Render one sample frame: radiance, irradiance (eq. 4), its 8-bit encoding, albedo, depth, normal."""
     from .gltf import load_gltf
     from .sample_io import write_sample
-    from .sampler import Sampler, check_resolution
+    from .sampler import Sampler, check_resolution, pass_plan
 
     check_resolution(width, height, spp)
     scene_data = load_gltf(registry.resolve(scene))
     cam = _pick_camera(scene_data, camera, pose)
     sampler = Sampler(scene_data, max_depth=max_depth)
-    passes = [PASS_SPP] * (spp // PASS_SPP) + ([spp % PASS_SPP] if spp % PASS_SPP else [])
     with Progress(TextColumn("[bold]render[/] {task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} spp"),
-                  TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True, disable=len(passes) < 2) as progress:
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True, disable=len(pass_plan(spp)) < 2) as progress:
         task = progress.add_task(f"{width}x{height}", total=spp)
-        sample = sampler.render(cam, width, height, passes[0], seed)
-        progress.advance(task, passes[0])
-        for n in passes[1:]:
-            sample = sampler.refine(sample, n)
-            progress.advance(task, n)
+        sample = sampler.render_progressive(cam, width, height, spp, seed,
+                                            progress=lambda done, total: progress.update(task, completed=done))
     meta = write_sample(out, sample, scene)
     err.print(f"wrote {out}/ ({width}x{height}, {spp} spp, Imax {meta['imax']:.3g}, {meta['render_ms']:.0f} ms, {meta['variant']})")
 

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import logging
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -20,7 +22,12 @@ from .variant import mitsuba, select_variant
 log = logging.getLogger(__name__)
 
 DEFAULT_MAX_DEPTH = 8
-GBUFFER_SPP = 1  # one ray per pixel, as a rasterizer's G-buffer: no blending across silhouettes
+MAX_DEPTH_RANGE = (1, 64)
+PASS_SPP = 32  # progressive passes of this many paths per pixel keep kernels compiled once
+MAX_SENSORS = 8  # sensors (films) kept per sampler, one per resolution, least recently used dropped
+
+# progress(spp done so far, spp in all): called after every pass; raising from it stops the render.
+Progress = Callable[[int, int], None]
 
 
 def check_resolution(width: int, height: int, spp: int | None = None) -> None:
@@ -31,6 +38,11 @@ def check_resolution(width: int, height: int, spp: int | None = None) -> None:
         raise SrssisError(f"resolution {width}x{height} exceeds {limits['max_pixels']} pixels")
     if spp is not None and not 1 <= spp <= limits["max_spp"]:
         raise SrssisError(f"spp {spp} is out of range (1..{limits['max_spp']})")
+
+
+def pass_plan(spp: int, pass_spp: int = PASS_SPP) -> list[int]:
+    """The spp of each progressive pass of an spp-path render: full passes, then the remainder."""
+    return [pass_spp] * (spp // pass_spp) + ([spp % pass_spp] if spp % pass_spp else [])
 
 
 def pass_seed(seed: int, pass_index: int) -> int:
@@ -96,6 +108,7 @@ class Sample:
     position: np.ndarray  # (H, W, 3) world-space hit position
     render_ms: float
     variant: str = field(default_factory=select_variant)
+    max_depth: int = DEFAULT_MAX_DEPTH  # the radiance integrator's path length limit
 
     @property
     def hit(self) -> np.ndarray:
@@ -116,7 +129,8 @@ class Sample:
 
 class Sampler:
     """Renders sample frames of one scene. Keeps one Mitsuba sensor per resolution and moves it per
-    frame (no scene reload, no kernel recompile for a camera or seed change)."""
+    frame (no scene reload, no kernel recompile for a camera or seed change). `max_depth` is the
+    default path length limit; render() takes another per call (one integrator per limit, one scene)."""
 
     def __init__(self, scene: Scene | str | Path, max_depth: int = DEFAULT_MAX_DEPTH):
         self.scene = scene if isinstance(scene, Scene) else load_gltf(scene)
@@ -126,56 +140,122 @@ class Sampler:
         self._mi_scene = to_mitsuba(self.scene)
         log.info("scene %s: %d triangles loaded into Mitsuba in %.0f ms", self.scene.path.name,
                  self.scene.triangle_count, 1000 * (time.perf_counter() - t0))
+        self.max_depth = _check_max_depth(max_depth)
+        self._radiance: dict[int, object] = {}
         self._integrators = {
-            "radiance": mi.load_dict({"type": "path", "max_depth": max_depth}),
             "emission": mi.load_dict({"type": "path", "max_depth": 1}),
             "albedo": mi.load_dict({"type": "aov", "aovs": "albedo:albedo"}),
-            "gbuffer": mi.load_dict({"type": "aov", "aovs": "normal:sh_normal,position:position"}),
+            "gbuffer": mi.load_dict({"type": "aov", "aovs": "normal:sh_normal,position:position"}),  # scalar_rgb only
         }
-        self._sensors: dict[tuple[int, int], object] = {}
+        self._sensors: OrderedDict[tuple[int, int], object] = OrderedDict()
 
     def _sensor(self, camera: Camera, width: int, height: int):
         mi = mitsuba()
         key = (width, height)
         if key not in self._sensors:
+            while len(self._sensors) >= MAX_SENSORS:
+                self._sensors.popitem(last=False)
             self._sensors[key] = mi.load_dict(sensor_dict(camera, width, height))
         else:
+            self._sensors.move_to_end(key)
             params = mi.traverse(self._sensors[key])
             update_sensor(params, camera, width, height, prefix="")
         return self._sensors[key]
 
-    def _render(self, name: str, sensor, spp: int, seed: int) -> np.ndarray:
+    def _integrator(self, name: str, max_depth: int):
+        if name != "radiance":
+            return self._integrators[name]
+        if max_depth not in self._radiance:
+            self._radiance[max_depth] = mitsuba().load_dict({"type": "path", "max_depth": max_depth})
+        return self._radiance[max_depth]
+
+    def _render(self, name: str, sensor, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH) -> np.ndarray:
         mi = mitsuba()
-        image = mi.render(self._mi_scene, sensor=sensor, integrator=self._integrators[name], spp=spp, seed=seed)
+        image = mi.render(self._mi_scene, sensor=sensor, integrator=self._integrator(name, max_depth), spp=spp, seed=seed)
         return np.array(image, dtype=np.float32)
 
-    def _pass(self, camera: Camera, width: int, height: int, spp: int, seed: int) -> dict:
+    def _gbuffer(self, camera: Camera, width: int, height: int, seed: int):
+        """World normal, position and hit mask of the ray through each pixel's centre, as a
+        rasterizer's G-buffer sees it (no blending across silhouettes); normals face the camera."""
+        mi = mitsuba()
+        sensor = self._sensor(camera, width, height)
+        if self.variant.startswith("scalar"):  # no vectorised rays: one jittered path per pixel instead
+            g = self._render("gbuffer", sensor, 1, seed)
+            normal, position = g[..., 0:3], g[..., 3:6]
+            length = np.linalg.norm(normal, axis=-1, keepdims=True)
+            return normal / np.maximum(length, 1e-12), position, length[..., 0] > 0.5
+        import drjit as dr
+
+        index = dr.arange(mi.UInt32, width * height)
+        film = mi.Point2f((mi.Float(index % width) + 0.5) / width, (mi.Float(index // width) + 0.5) / height)
+        ray, _ = sensor.sample_ray(0.0, 0.5, film, mi.Point2f(0.5, 0.5))
+        si = self._mi_scene.ray_intersect(ray)
+        shape = (height, width, 3)
+        normal = np.array(si.sh_frame.n, dtype=np.float64).T.reshape(shape)
+        position = np.array(si.p, dtype=np.float64).T.reshape(shape)
+        direction = np.array(ray.d, dtype=np.float64).T.reshape(shape)
+        normal *= np.where((normal * direction).sum(-1, keepdims=True) > 0, -1.0, 1.0)
+        return normal, position, np.array(si.is_valid()).reshape(height, width)
+
+    def _pass(self, camera: Camera, width: int, height: int, spp: int, seed: int, max_depth: int) -> dict:
         sensor = self._sensor(camera, width, height)
         # Same seed and spp: albedo averages exactly the sub-pixel rays that radiance did, so their
         # ratio is right at texture and silhouette edges.
-        return {name: self._render(name, sensor, spp, seed) for name in ("radiance", "emission", "albedo")}
+        return {name: self._render(name, sensor, spp, seed, max_depth) for name in ("radiance", "emission", "albedo")}
 
-    def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0) -> Sample:
+    def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0, max_depth: int | None = None) -> Sample:
         check_resolution(width, height, spp)
+        max_depth = self.max_depth if max_depth is None else _check_max_depth(max_depth)
         camera = camera.with_aspect(width / height)
         t0 = time.perf_counter()
-        buffers = self._pass(camera, width, height, spp, seed)
-        g = self._render("gbuffer", self._sensor(camera, width, height), GBUFFER_SPP, seed)
-        normal, position = g[..., 0:3], g[..., 3:6]
-        length = np.linalg.norm(normal, axis=-1, keepdims=True)
-        hit = length[..., 0] > 0.5
-        normal = np.where(hit[..., None], normal / np.maximum(length, 1e-12), 0).astype(np.float32)
+        buffers = self._pass(camera, width, height, spp, seed, max_depth)
+        normal, position, hit = self._gbuffer(camera, width, height, seed)
+        normal = np.where(hit[..., None], normal, 0).astype(np.float32)
         depth = np.where(hit, (position - camera.position) @ camera.forward, 0).astype(np.float32)
         return Sample(camera=camera, width=width, height=height, spp=spp, seed=seed, passes=1,
                       depth=depth, normal=normal, position=position.astype(np.float32),
-                      render_ms=1000 * (time.perf_counter() - t0), variant=self.variant, **buffers)
+                      render_ms=1000 * (time.perf_counter() - t0), variant=self.variant, max_depth=max_depth, **buffers)
 
     def refine(self, sample: Sample, spp: int) -> Sample:
         """Progressive accumulation: spp more paths per pixel for the same camera and resolution."""
         check_resolution(sample.width, sample.height, spp)
         t0 = time.perf_counter()
-        new = self._pass(sample.camera, sample.width, sample.height, spp, pass_seed(sample.seed, sample.passes))
+        new = self._pass(sample.camera, sample.width, sample.height, spp, pass_seed(sample.seed, sample.passes), sample.max_depth)
         total = sample.spp + spp
         mixed = {k: (getattr(sample, k) * sample.spp + new[k] * spp) / total for k in new}
         return replace(sample, spp=total, passes=sample.passes + 1,
                        render_ms=sample.render_ms + 1000 * (time.perf_counter() - t0), **mixed)
+
+    def render_progressive(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0,
+                           max_depth: int | None = None, progress: Progress | None = None,
+                           start: Sample | None = None, on_pass: Callable[[Sample], None] | None = None) -> Sample:
+        """An spp-path render in passes of PASS_SPP: what `srssis render`, the still-frame service and
+        the references all do, so the same inputs give the same bits everywhere.
+
+        `start`, a sample of the same view made of this render's first passes (an earlier, shorter
+        render of it), is continued instead of begun anew: the result is bit-identical. `on_pass`
+        sees the sample after every pass (to checkpoint it), then `progress` the spp count."""
+        check_resolution(width, height, spp)
+        plan = pass_plan(spp)
+        sample = start
+        if sample is None:
+            sample = self.render(camera, width, height, plan[0], seed, max_depth)
+        elif (sample.spp != sum(plan[:sample.passes]) or (sample.width, sample.height, sample.seed) != (width, height, seed)
+              or (max_depth is not None and max_depth != sample.max_depth)):
+            raise ValueError(f"a {sample.spp} spp sample in {sample.passes} passes ({sample.width}x{sample.height}, seed "
+                             f"{sample.seed}) does not begin a {width}x{height} {spp} spp render with seed {seed}")
+        for n in [None, *plan[sample.passes:]]:
+            if n is not None:
+                sample = self.refine(sample, n)
+            if on_pass is not None:
+                on_pass(sample)
+            if progress is not None:
+                progress(sample.spp, spp)
+        return sample
+
+
+def _check_max_depth(max_depth: int) -> int:
+    lo, hi = MAX_DEPTH_RANGE
+    if not lo <= max_depth <= hi:
+        raise SrssisError(f"max_depth {max_depth} is out of range ({lo}..{hi})")
+    return int(max_depth)

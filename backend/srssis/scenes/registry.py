@@ -18,9 +18,13 @@ DEFAULT_SCENE = "cornell"
 _GENERATOR_FILES = ("gltf_builder.py", "primitives.py", "textures.py")
 
 
+def cache_root() -> Path:
+    """The project's cache: $SRSSIS_CACHE, else <repo>/.cache."""
+    return Path(os.environ.get("SRSSIS_CACHE", Path(__file__).resolve().parents[3] / ".cache"))
+
+
 def cache_dir() -> Path:
-    root = Path(os.environ.get("SRSSIS_CACHE", Path(__file__).resolve().parents[3] / ".cache"))
-    path = root / "scenes"
+    path = cache_root() / "scenes"
     path.mkdir(parents=True, exist_ok=True)
     return path
 

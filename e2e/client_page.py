@@ -1,0 +1,50 @@
+"""Driving the SRSSIS client page (window.srssis) from Python Playwright."""
+
+from __future__ import annotations
+
+import base64
+import io
+
+import numpy as np
+from PIL import Image
+
+from srssis.sample_io import encode_sample, sample_meta
+
+
+def open_client(page, server, scene="cornell", width=160, height=120, **query):
+    params = {"scene": scene, "width": width, "height": height, "auto": 0, "ui": 0, **query}
+    page.goto(f"{server}/web/index.html?" + "&".join(f"{k}={v}" for k, v in params.items()))
+    page.evaluate("() => window.srssis.ready")
+    return page
+
+
+def sample_message(sample, scene: str) -> dict:
+    """A sample exactly as the server sends it: the encoded PNG as a data URL and its metadata."""
+    encoded, mapping = encode_sample(sample)
+    png = io.BytesIO()
+    Image.fromarray(encoded).save(png, format="PNG")
+    meta = sample_meta(sample, mapping, scene)
+    irr = sample.irradiance[sample.valid]
+    mean = irr.mean(0).tolist() if irr.size else [0.0, 0.0, 0.0]
+    return {"meta": meta, "encoded": "data:image/png;base64," + base64.b64encode(png.getvalue()).decode(), "mean_irradiance": mean}
+
+
+def floats(b64: str, width: int, height: int) -> np.ndarray:
+    return np.frombuffer(base64.b64decode(b64), np.float32).reshape(height, width, 4)
+
+
+def read_pixels(page) -> np.ndarray:
+    """The final 8-bit image, row 0 at the top."""
+    r = page.evaluate("() => window.srssis.readPixels()")
+    return np.frombuffer(base64.b64decode(r["data"]), np.uint8).reshape(r["height"], r["width"], 4)
+
+
+def read_buffer(page, name: str) -> np.ndarray:
+    """A float readout of the forward pass at pixel centres, row 0 at the bottom."""
+    r = page.evaluate("(n) => window.srssis.readBuffer(n)", name)
+    return floats(r["data"], r["width"], r["height"])
+
+
+def read_sample_buffers(page, which: str):
+    r = page.evaluate("(w) => window.srssis.readSampleBuffers(w)", which)
+    return floats(r["irradiance"], r["width"], r["height"]), floats(r["gbuffer"], r["width"], r["height"]), r["meta"]

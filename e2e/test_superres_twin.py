@@ -1,0 +1,85 @@
+"""The shader against its NumPy twin (srssis.superres) on fixed inputs: a textured scene, two
+real Mitsuba samples from two cameras, and a present camera that moved past both."""
+
+import numpy as np
+import pytest
+
+from client_page import open_client, read_buffer, read_pixels, read_sample_buffers, sample_message
+from srssis import codec
+from srssis.camera import Camera
+from srssis.display import to_display
+from srssis.gltf import load_gltf
+from srssis.sampler import Sampler
+from srssis.scenes import registry
+from srssis.superres import INNER, OUTER, Params, SampleFrame, ViewBuffers, blend_samples
+
+W, H, SCALE = 160, 120, 2
+SCENE = "room"
+
+
+def _moved(cam: Camera, dx, dz, yaw_deg) -> Camera:
+    m = cam.matrix.copy()
+    c, s = np.cos(np.radians(yaw_deg)), np.sin(np.radians(yaw_deg))
+    m[:3, :3] = m[:3, :3] @ np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    m[:3, 3] += m[:3, 0] * dx - m[:3, 2] * dz
+    return cam.model_copy(update={"matrixWorld": m.T.ravel().tolist()})
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    scene = load_gltf(registry.builtin_path(SCENE))
+    start = scene.poses["default"]
+    sampler = Sampler(scene)
+    older = sampler.render(_moved(start, -0.3, 0.0, 4), W // SCALE, H // SCALE, spp=32, seed=1)
+    newer = sampler.render(start, W // SCALE, H // SCALE, spp=32, seed=2)
+    present = _moved(start, 0.45, 0.3, -6).with_aspect(W / H)
+    return older, newer, present
+
+
+@pytest.fixture(scope="module")
+def loaded(browser, server, inputs):
+    older, newer, present = inputs
+    page = browser.new_page()
+    open_client(page, server, scene=SCENE, width=W, height=H, msaa=0, scale=SCALE)
+    page.evaluate("(c) => window.srssis.setCamera(c)", present.model_dump())
+    for s in (older, newer):
+        page.evaluate("(m) => window.srssis.loadSample(m)", sample_message(s, SCENE))
+    yield page
+    page.close()
+
+
+def _frame(page, which):
+    irr, gbuf, meta = read_sample_buffers(page, which)
+    return SampleFrame(camera=Camera(**meta["camera"]), irradiance=irr[..., :3].astype(np.float64), gbuffer=gbuf,
+                       mean_irradiance=np.asarray(meta.get("mean_irradiance", [0, 0, 0])))
+
+
+def test_decode_pass_matches_the_codec(loaded, inputs):
+    older, newer, _ = inputs
+    irr, _, meta = read_sample_buffers(loaded, "newer")
+    encoded, mapping = codec.encode(newer.irradiance, codec.mapping_for(meta["imax"])), codec.mapping_for(meta["imax"])
+    expected = np.flipud(codec.decode(encoded, mapping))  # Mitsuba rows run down, WebGL rows up
+    np.testing.assert_allclose(irr[..., :3], expected, rtol=2e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("outer", [True, False])
+@pytest.mark.parametrize("interpolate", [True, False])
+def test_shader_matches_numpy_twin(loaded, outer, interpolate):
+    page = loaded
+    alpha = 0.4
+    options = page.evaluate("(o) => window.srssis.setOptions(o)", {"outer": outer, "interpolate": interpolate, "alpha": alpha, "view": "final"})
+    page.evaluate("() => window.srssis.renderFrame()")
+    shader = read_pixels(page)[..., :3]
+    position, normal, albedo, emissive = (read_buffer(page, n) for n in ("position", "normal", "albedo", "emissive"))
+    view = ViewBuffers(position=position[..., :3], normal=normal[..., :3], albedo=albedo[..., :3],
+                       emissive=emissive[..., :3], covered=position[..., 3] > 0.5)
+    params = Params.from_dict(options)
+    colour, _, cls = blend_samples(view, _frame(page, "older"), _frame(page, "newer"), SCALE, params, alpha=alpha)
+    twin = np.flipud(to_display(colour))  # to the image convention of readPixels
+    diff = np.abs(twin.astype(int) - shader.astype(int)).max(-1)
+    print(f"outer={outer} interp={interpolate}: {(diff <= 2).mean():.5f} within 2/255, max {diff.max()}, inner {(cls == INNER).mean():.3f} outer {(cls == OUTER).mean():.3f}")
+    assert view.covered.mean() > 0.95
+    assert (diff <= 2).mean() >= 0.999, f"{(diff > 2).sum()} pixels differ by more than 2/255 (max {diff.max()})"
+    if outer:
+        assert 0 < (cls == OUTER).mean() < 0.5  # the moved camera uncovers surfaces the sample missed
+    assert (cls == INNER).mean() > 0.4

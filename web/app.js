@@ -1,0 +1,252 @@
+// The SRSSIS client: wires scene, samples and passes together, and exposes window.srssis.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { applyCameraState, cameraState } from './camera.js';
+import { loadScene } from './scene.js';
+import { loadShaders } from './shaders.js';
+import { SampleStore, StillSampleSource, textureFromEncoded } from './samples.js';
+import { DecodePass } from './passes/DecodePass.js';
+import { SampleGBufferPass } from './passes/SampleGBufferPass.js';
+import { OUTPUT, SuperResolutionPass } from './passes/SuperResolutionPass.js';
+import { PresentPass, VIEW } from './passes/PresentPass.js';
+import { createUi } from './ui.js';
+
+const SHADERS = ['fullscreen.vert.glsl', 'decode.frag.glsl', 'sample_gbuffer.vert.glsl', 'sample_gbuffer.frag.glsl',
+  'superres.vert.glsl', 'superres.frag.glsl', 'present.frag.glsl'];
+
+// view name -> [forward-pass output, present mode]
+const VIEWS = {
+  final: [OUTPUT.colour, VIEW.final],
+  irradiance: [OUTPUT.irradiance, VIEW.final],
+  albedo: [OUTPUT.albedo, VIEW.albedo],
+  filter: [OUTPUT.filter, VIEW.filter],
+  error: [OUTPUT.colour, VIEW.error],
+};
+
+function toBase64(typed) {
+  const bytes = new Uint8Array(typed.buffer, typed.byteOffset, typed.byteLength);
+  let s = '';
+  for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode.apply(null, bytes.subarray(i, i + 0x8000));
+  return btoa(s);
+}
+
+function optionsFromQuery(constants) {
+  const q = new URLSearchParams(location.search);
+  const num = (k, d) => (q.has(k) ? Number(q.get(k)) : d);
+  const flag = (k, d) => (q.has(k) ? q.get(k) !== '0' && q.get(k) !== 'false' : d);
+  const sr = constants.superres;
+  return {
+    scene: q.get('scene') || 'cornell',
+    width: num('width', 0),
+    height: num('height', 0),
+    scale: num('scale', 2),
+    spp: num('spp', 16),
+    msaa: flag('msaa', true),
+    view: q.get('view') || 'final',
+    alpha: num('alpha', 1),
+    auto: flag('auto', true),
+    ui: flag('ui', true),
+    ...Object.fromEntries(Object.entries(sr).filter(([k]) => !k.startsWith('_'))),
+    outer: flag('outer', sr.outer),
+    interpolate: flag('interp', sr.interpolate),
+  };
+}
+
+class App {
+  async init() {
+    this.constants = await (await fetch('/shared/constants.json')).json();
+    this.options = optionsFromQuery(this.constants);
+    const [shaders, loaded] = await Promise.all([loadShaders(SHADERS), loadScene(`/scenes/${encodeURIComponent(this.options.scene)}.glb`)]);
+    this.loaded = loaded;
+    this.scene = loaded.scene;
+    this.canvas = document.getElementById('view');
+    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: false, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(1);
+    this.renderer.autoClear = false;
+    this.camera = new THREE.PerspectiveCamera();
+    this.background = this.environmentColour();
+    this.decodePass = new DecodePass(shaders);
+    this.gbufferPass = new SampleGBufferPass(shaders);
+    this.srPass = new SuperResolutionPass(this.scene, shaders);
+    this.presentPass = new PresentPass(shaders, this.constants.display);
+    this.samples = new SampleStore(this.decodePass, this.gbufferPass);
+    this.source = new StillSampleSource(this.options.scene);
+    this.reference = null;
+    this.stats = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, width: 0, height: 0 };
+    this.resize();
+    this.setCamera(loaded.poses.default || Object.values(loaded.poses)[0] || this.fallbackPose());
+    this.controls = new OrbitControls(this.camera, this.canvas);
+    this.controls.target.copy(this.orbitTarget());
+    this.controls.addEventListener('change', () => this.requestFrame());
+    this.controls.addEventListener('end', () => this.options.auto && this.requestSample());
+    addEventListener('resize', () => { this.resize(); this.requestFrame(); });
+    this.applyOptions();
+    if (this.options.ui) this.ui = createUi(this);
+    if (this.options.auto) this.requestSample();
+    this.requestFrame();
+  }
+
+  environmentColour() {
+    const env = this.loaded.info.extras?.environment;
+    return env?.type === 'constant' ? env.color.map((c) => c * (env.strength ?? 1)) : [0, 0, 0];
+  }
+
+  fallbackPose() {
+    const box = new THREE.Box3().setFromObject(this.scene);
+    const c = box.getCenter(new THREE.Vector3());
+    const cam = new THREE.PerspectiveCamera(50, 1, 0.05, 1000);
+    cam.position.copy(c).add(new THREE.Vector3(0, 0, box.getSize(new THREE.Vector3()).length()));
+    cam.lookAt(c);
+    return cameraState(cam);
+  }
+
+  orbitTarget() {
+    const forward = new THREE.Vector3(0, 0, -1).applyQuaternion(this.camera.quaternion);
+    return this.camera.position.clone().add(forward.multiplyScalar(3));
+  }
+
+  size() {
+    const w = this.options.width || this.canvas.clientWidth || innerWidth;
+    const h = this.options.height || this.canvas.clientHeight || innerHeight;
+    return [Math.max(1, Math.round(w)), Math.max(1, Math.round(h))];
+  }
+
+  resize() {
+    const [w, h] = this.size();
+    this.renderer.setSize(w, h, false);
+    this.srPass.setSize(w, h, this.options.msaa ? 4 : 0);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  sampleSize() {
+    const [w, h] = this.size();
+    return [Math.max(1, Math.ceil(w / this.options.scale)), Math.max(1, Math.ceil(h / this.options.scale))];
+  }
+
+  setCamera(state) {
+    applyCameraState(this.camera, state);
+    const [w, h] = this.size();
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.camera.matrixAutoUpdate = true;
+    if (this.controls) this.controls.target.copy(this.orbitTarget());
+    this.requestFrame();
+  }
+
+  getCamera() {
+    return cameraState(this.camera);
+  }
+
+  applyOptions() {
+    this.srPass.setParams(this.options);
+    this.srPass.setMagnification(this.options.scale);
+    this.srPass.setAlpha(this.options.alpha);
+  }
+
+  setOptions(options) {
+    const resize = ['width', 'height', 'msaa'].some((k) => k in options && options[k] !== this.options[k]);
+    Object.assign(this.options, options);
+    if (resize) this.resize();
+    this.applyOptions();
+    this.ui?.refresh();
+    this.requestFrame();
+    return { ...this.options };
+  }
+
+  async requestSample({ spp = this.options.spp, seed = 0 } = {}) {
+    const [w, h] = this.sampleSize();
+    const state = { ...this.getCamera(), aspect: w / h };
+    return this.loadSample(await this.source.request(state, w, h, { spp, seed }));
+  }
+
+  async loadSample(sample) {
+    const frame = await this.samples.push(this.renderer, this.scene, sample);
+    this.srPass.setSamples(this.samples.older, this.samples.newer);
+    this.stats.samplesReceived = this.samples.received;
+    this.stats.spp = frame.meta.spp;
+    this.stats.renderMs = frame.meta.render_ms;
+    this.requestFrame();
+    return frame.meta;
+  }
+
+  async setReference(url) {
+    this.reference = url ? await textureFromEncoded(url) : null;
+    this.requestFrame();
+  }
+
+  draw() {
+    const t0 = performance.now();
+    const [output, present] = VIEWS[this.options.view] || VIEWS.final;
+    this.srPass.setSamples(this.samples.older, this.samples.newer);
+    const colour = this.srPass.render(this.renderer, this.camera, output);
+    this.presentPass.render(this.renderer, colour, { viewMode: present, background: output === OUTPUT.colour ? this.background : [0, 0, 0], reference: this.reference });
+    this.stats.frameMs = performance.now() - t0;
+    this.stats.sampleAgeMs = this.samples.newer ? performance.now() - this.samples.newer.arrival : null;
+    [this.stats.width, this.stats.height] = this.size();
+    this.ui?.update(this.stats);
+  }
+
+  requestFrame() {
+    if (this.pending) return this.pending;
+    this.pending = new Promise((resolve) => requestAnimationFrame(() => {
+      this.pending = null;
+      this.controls?.update();
+      this.draw();
+      resolve();
+    }));
+    return this.pending;
+  }
+
+  readPixels() {
+    const gl = this.renderer.getContext();
+    const [w, h] = this.size();
+    const data = new Uint8Array(w * h * 4);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, data);
+    const flipped = new Uint8Array(data.length); // image convention: row 0 at the top
+    for (let y = 0; y < h; y++) flipped.set(data.subarray((h - 1 - y) * w * 4, (h - y) * w * 4), y * w * 4);
+    return { width: w, height: h, data: toBase64(flipped) };
+  }
+
+  readBuffer(name) {
+    const [w, h] = this.size();
+    return { width: w, height: h, data: toBase64(this.srPass.read(this.renderer, this.camera, OUTPUT[name])) };
+  }
+
+  readSampleBuffers(which = 'newer') {
+    const frame = this.samples[which];
+    if (!frame) return null;
+    const { width, height } = frame.meta;
+    const read = (target) => {
+      const out = new Float32Array(width * height * 4);
+      this.renderer.readRenderTargetPixels(target, 0, 0, width, height, out);
+      return toBase64(out);
+    };
+    return { width, height, meta: frame.meta, irradiance: read(this.decodePass.targets[frame.slot]), gbuffer: read(this.gbufferPass.targets[frame.slot]) };
+  }
+}
+
+const app = new App();
+const ready = app.init();
+window.srssis = {
+  ready,
+  app,
+  get stats() { return { ...app.stats }; },
+  get options() { return { ...app.options }; },
+  poses: () => ({ ...app.loaded.poses }),
+  setCamera: (state) => app.setCamera(state),
+  getCamera: () => app.getCamera(),
+  setOptions: (options) => app.setOptions(options),
+  requestSample: (options) => app.requestSample(options),
+  loadSample: (sample) => app.loadSample(sample),
+  clearSamples: () => { app.samples.clear(); app.requestFrame(); },
+  setReference: (url) => app.setReference(url),
+  renderFrame: () => app.requestFrame(),
+  readPixels: () => app.readPixels(),
+  readBuffer: (name) => app.readBuffer(name),
+  readSampleBuffers: (which) => app.readSampleBuffers(which),
+};
+ready.catch((error) => {
+  document.getElementById('status').textContent = `error: ${error.message}`;
+  console.error(error);
+});

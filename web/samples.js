@@ -1,0 +1,71 @@
+// Sample source and store: sample frames (encoded irradiance + metadata) come in, the two latest
+// are kept decoded with their G-buffers, ready for the super-resolution pass.
+import * as THREE from 'three';
+import { cameraFromState } from './camera.js';
+
+export async function textureFromEncoded(encoded) {
+  const blob = await (await fetch(encoded)).blob();
+  // Raw bytes: no colour-space conversion, no premultiplication, rows as stored (top first).
+  const bitmap = await createImageBitmap(blob, { colorSpaceConversion: 'none', premultiplyAlpha: 'none', imageOrientation: 'none' });
+  const texture = new THREE.Texture(bitmap);
+  texture.flipY = false;
+  texture.colorSpace = THREE.NoColorSpace;
+  texture.minFilter = THREE.NearestFilter;
+  texture.magFilter = THREE.NearestFilter;
+  texture.generateMipmaps = false;
+  texture.needsUpdate = true;
+  return texture;
+}
+
+// The still-frame source: asks the server to render one sample for a camera (POST /api/sample).
+export class StillSampleSource {
+  constructor(sceneName) {
+    this.sceneName = sceneName;
+  }
+
+  async request(cameraState, width, height, { spp = 16, seed = 0 } = {}) {
+    const response = await fetch('/api/sample', {
+      method: 'POST',
+      headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify({ scene: this.sceneName, camera: cameraState, width, height, spp, seed }),
+    });
+    if (!response.ok) throw new Error(`sample request failed: HTTP ${response.status} ${await response.text()}`);
+    return response.json();
+  }
+}
+
+export class SampleStore {
+  constructor(decodePass, gbufferPass) {
+    this.decodePass = decodePass;
+    this.gbufferPass = gbufferPass;
+    this.frames = []; // [older, newer]
+    this.received = 0;
+  }
+
+  // sample: {meta, encoded, mean_irradiance}; becomes the newer frame, the newer one the older.
+  async push(renderer, scene, sample) {
+    const texture = await textureFromEncoded(sample.encoded);
+    const meta = sample.meta;
+    const slot = this.frames.length ? 1 - this.frames[this.frames.length - 1].slot : 0;
+    const camera = cameraFromState(meta.camera);
+    const irradiance = this.decodePass.render(renderer, slot, texture, meta);
+    const gbuffer = this.gbufferPass.render(renderer, slot, scene, camera, meta.width, meta.height);
+    texture.dispose();
+    const frame = { slot, meta, camera, irradiance, gbuffer, meanIrradiance: sample.mean_irradiance || meta.mean_irradiance || [0, 0, 0], arrival: performance.now() };
+    this.frames = [...this.frames.filter((f) => f.slot !== slot), frame].slice(-2);
+    this.received += 1;
+    return frame;
+  }
+
+  get newer() {
+    return this.frames[this.frames.length - 1] || null;
+  }
+
+  get older() {
+    return this.frames.length > 1 ? this.frames[0] : null;
+  }
+
+  clear() {
+    this.frames = [];
+  }
+}

@@ -1,0 +1,19 @@
+// Encoded 8-bit sample (image rows top-down, as streamed) -> float irradiance, rows bottom-up
+// like every WebGL target, so texel (x, y) lines up with the sample G-buffer.
+precision highp float;
+precision highp sampler2D;
+
+#include "common.glsl"
+
+uniform sampler2D encoded;
+uniform float mapA;
+uniform float mapB;
+
+out vec4 outColor;
+
+void main() {
+  ivec2 size = textureSize(encoded, 0);
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  vec3 bytes = floor(texelFetch(encoded, ivec2(p.x, size.y - 1 - p.y), 0).rgb * 255.0 + 0.5);
+  outColor = vec4(decodeIrradiance(bytes, mapA, mapB), 1.0);
+}

@@ -1,0 +1,11 @@
+out vec3 vWorldPosition;
+out vec3 vWorldNormal;
+out vec2 vUv;
+
+void main() {
+  vec4 world = modelMatrix * vec4(position, 1.0);
+  vWorldPosition = world.xyz;
+  vWorldNormal = normalize(transpose(inverse(mat3(modelMatrix))) * normal);
+  vUv = uv;
+  gl_Position = projectionMatrix * viewMatrix * world;
+}
