@@ -15,8 +15,15 @@ def client():
     return TestClient(create_app())
 
 
-def test_status_page_lists_the_scenes(client):
+def test_root_serves_the_client(client):
     page = client.get("/")
+    assert page.status_code == 200 and "/web/app.js" in page.text
+    assert client.get("/web/app.js").status_code == 200
+    assert client.get("/vendor/three/build/three.module.js").status_code == 200
+
+
+def test_status_page_lists_the_scenes(client):
+    page = client.get("/status")
     assert page.status_code == 200 and "text/html" in page.headers["content-type"]
     for name in registry.BUILTIN:
         assert name in page.text

@@ -129,6 +129,7 @@ def test_noise_ceiling(cache, sampler):
     # four times the paths: a quarter of the variance, about 6 dB (noisy with so few pixels)
     assert 3.5 < high["psnr"] - low["psnr"] < 8.5
     assert high["noise_variance"] < low["noise_variance"]
+    assert reference_info("cornell", "default", 16, 16, 128, seed=CEILING_SEEDS[1])["scene"] == "cornell"
 
 
 def test_bad_input(cache):

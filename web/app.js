@@ -14,13 +14,13 @@ import { createUi } from './ui.js';
 const SHADERS = ['fullscreen.vert.glsl', 'decode.frag.glsl', 'sample_gbuffer.vert.glsl', 'sample_gbuffer.frag.glsl',
   'superres.vert.glsl', 'superres.frag.glsl', 'present.frag.glsl'];
 
-// view name -> [forward-pass output, present mode]
+// view name -> [forward-pass output, present mode, exposure gain]
 const VIEWS = {
-  final: [OUTPUT.colour, VIEW.final],
-  irradiance: [OUTPUT.irradiance, VIEW.final],
-  albedo: [OUTPUT.albedo, VIEW.albedo],
-  filter: [OUTPUT.filter, VIEW.filter],
-  error: [OUTPUT.colour, VIEW.error],
+  final: [OUTPUT.colour, VIEW.final, 1],
+  irradiance: [OUTPUT.irradiance, VIEW.final, 0.5], // as a 50 % grey surface would show it
+  albedo: [OUTPUT.albedo, VIEW.albedo, 1],
+  filter: [OUTPUT.filter, VIEW.filter, 1],
+  error: [OUTPUT.colour, VIEW.error, 1],
 };
 
 function toBase64(typed) {
@@ -30,13 +30,13 @@ function toBase64(typed) {
   return btoa(s);
 }
 
-function optionsFromQuery(constants) {
+function optionsFromQuery(constants, defaultScene) {
   const q = new URLSearchParams(location.search);
   const num = (k, d) => (q.has(k) ? Number(q.get(k)) : d);
   const flag = (k, d) => (q.has(k) ? q.get(k) !== '0' && q.get(k) !== 'false' : d);
   const sr = constants.superres;
   return {
-    scene: q.get('scene') || 'cornell',
+    scene: q.get('scene') || defaultScene,
     width: num('width', 0),
     height: num('height', 0),
     scale: num('scale', 2),
@@ -54,8 +54,9 @@ function optionsFromQuery(constants) {
 
 class App {
   async init() {
-    this.constants = await (await fetch('/shared/constants.json')).json();
-    this.options = optionsFromQuery(this.constants);
+    const [constants, health] = await Promise.all(['/shared/constants.json', '/api/health'].map((u) => fetch(u).then((r) => r.json())));
+    this.constants = constants;
+    this.options = optionsFromQuery(constants, health.default_scene);
     const [shaders, loaded] = await Promise.all([loadShaders(SHADERS), loadScene(`/scenes/${encodeURIComponent(this.options.scene)}.glb`)]);
     this.loaded = loaded;
     this.scene = loaded.scene;
@@ -177,10 +178,10 @@ class App {
 
   draw() {
     const t0 = performance.now();
-    const [output, present] = VIEWS[this.options.view] || VIEWS.final;
+    const [output, present, gain] = VIEWS[this.options.view] || VIEWS.final;
     this.srPass.setSamples(this.samples.older, this.samples.newer);
     const colour = this.srPass.render(this.renderer, this.camera, output);
-    this.presentPass.render(this.renderer, colour, { viewMode: present, background: output === OUTPUT.colour ? this.background : [0, 0, 0], reference: this.reference });
+    this.presentPass.render(this.renderer, colour, { viewMode: present, background: output === OUTPUT.colour ? this.background : [0, 0, 0], reference: this.reference, gain });
     this.stats.frameMs = performance.now() - t0;
     this.stats.sampleAgeMs = this.samples.newer ? performance.now() - this.samples.newer.arrival : null;
     [this.stats.width, this.stats.height] = this.size();

@@ -85,7 +85,7 @@ def _status_page(catalog: SceneCatalog) -> str:
     return f"""<!doctype html><html lang="en"><head><meta charset="utf-8"><title>SRSSIS-web</title>
 <style>body{{font:15px system-ui,sans-serif;max-width:60em;margin:2em auto}}td,th{{padding:.2em .8em;text-align:left}}</style></head>
 <body><h1>SRSSIS-web {__version__}</h1>
-<p>Server for super-resolution screen-space irradiance sampling. The Three.js client is not served yet;
+<p>Server for super-resolution screen-space irradiance sampling. <a href="/">The client</a> (<code>/?scene=NAME&amp;scale=2</code>);
 this page lists what the server has.</p>
 <h2>Scenes</h2><table><tr><th>name</th><th>description</th><th>file</th></tr>{rows}</table>
 <h2>JSON API</h2><ul>
@@ -128,8 +128,12 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: Rend
     app.state.catalog, app.state.render_service = catalog, service
     app.add_exception_handler(RequestValidationError, _validation_error)
 
-    @app.get("/", response_class=HTMLResponse)
-    def index() -> str:
+    @app.get("/")
+    def client() -> FileResponse:
+        return FileResponse(ROOT / "web" / "index.html", media_type="text/html")
+
+    @app.get("/status", response_class=HTMLResponse)
+    def status() -> str:
         return _status_page(catalog)
 
     @app.get("/api/health")

@@ -106,6 +106,14 @@ def _scene_path(scene: str | Path | Scene) -> Path:
     return scene.path if isinstance(scene, Scene) else registry.resolve(str(scene))
 
 
+def _label(scene: str | Path | Scene) -> str:
+    """A built-in scene's name (also for its loaded Scene), else the file's name."""
+    if not isinstance(scene, Scene):
+        return str(scene)
+    name = re.fullmatch(r"(.+)-[0-9a-f]{12}\.glb", scene.path.name)
+    return name.group(1) if name and name.group(1) in registry.BUILTIN and scene.path.parent == registry.cache_dir() else scene.path.name
+
+
 def _camera(camera: Camera | str, scene: str | Path | Scene, width: int, height: int) -> Camera:
     if isinstance(camera, str):  # a named pose of the scene
         poses = (scene if isinstance(scene, Scene) else load_gltf(_scene_path(scene))).poses
@@ -204,7 +212,7 @@ def reference_radiance(scene: str | Path | Scene, camera: Camera | str, width: i
     total)` hears of every pass; raising from it stops the render, keeping what is done for the next
     call. `sampler` (or a function making one) reuses a loaded scene."""
     check_resolution(width, height, spp)
-    label = scene.path.name if isinstance(scene, Scene) else str(scene)
+    label = _label(scene)
     scene = _with_poses(scene, camera)
     path = _scene_path(scene)
     cam = _camera(camera, scene, width, height)
@@ -228,6 +236,8 @@ def reference_radiance(scene: str | Path | Scene, camera: Camera | str, width: i
         sampler = Sampler(scene if isinstance(scene, Scene) else path)
     elif not isinstance(sampler, Sampler):
         sampler = sampler()
+    if scene_hash(sampler.scene.path) != key.scene_hash:
+        raise ValueError(f"the sampler given renders {sampler.scene.path.name}, not {path.name}")
     log.info("reference %s: %dx%d, %d spp%s", npy.name, width, height, spp,
              f" (continuing from {start.spp} spp)" if start is not None else "")
 
@@ -236,7 +246,7 @@ def reference_radiance(scene: str | Path | Scene, camera: Camera | str, width: i
 
     def checkpoint() -> None:
         sample = state["sample"]
-        if sample is None or sample.spp == state["saved_spp"] or sample.spp == spp:
+        if sample is None or sample.spp == state["saved_spp"]:
             return
         saved = _save_state(key.stem(sample.spp), sample)
         for old in own - {saved}:
@@ -297,3 +307,17 @@ def noise_ceiling(scene: str | Path | Scene, camera: Camera | str, width: int, h
                                                        progress=report, sampler=shared_sampler)))
     m = mse(images[0], images[1])
     return {"psnr": psnr_from_mse(m), "mse": m, "noise_variance": m / 2, "spp": spp, "seeds": list(seeds)}
+
+
+def reference_sample(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
+                     seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, progress: Progress | None = None,
+                     sampler: Sampler | Callable[[], Sampler] | None = None) -> Sample:
+    """The whole converged Sample behind a reference (radiance, emission, albedo, G-buffer, and so
+    its irradiance): a converged *sample frame*, cached like the reference."""
+    reference_radiance(scene, camera, width, height, spp, seed, max_depth, progress, sampler)
+    scene = _with_poses(scene, camera)
+    key = ReferenceKey(scene_hash(_scene_path(scene)), _camera(camera, scene, width, height), width, height, seed, max_depth)
+    sample = _load_state(_state_path(key.stem(spp)))
+    if sample is None:
+        raise SrssisError(f"reference state {key.stem(spp).name} is missing or unreadable")
+    return sample

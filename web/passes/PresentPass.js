@@ -23,12 +23,15 @@ export class PresentPass {
       depthWrite: false,
     });
     this.quad = new FullScreenQuad(this.material);
+    this.exposure = display.exposure;
   }
 
   setSize() {} // draws to whatever target it is given, at its size
 
-  render(renderer, colourTexture, { viewMode = VIEW.final, background = [0, 0, 0], reference = null, target = null } = {}) {
+  // gain scales the exposure: 0.5 shows irradiance as a 50 % grey surface would reflect it
+  render(renderer, colourTexture, { viewMode = VIEW.final, background = [0, 0, 0], reference = null, target = null, gain = 1 } = {}) {
     const u = this.material.uniforms;
+    u.exposure.value = this.exposure * gain;
     u.colour.value = colourTexture;
     u.viewMode.value = viewMode;
     u.background.value.fromArray(background);
