@@ -4,7 +4,7 @@ same ray on both sides (mind the row order)."""
 import numpy as np
 import pytest
 
-from client_page import open_client, read_sample_buffers, sample_message
+from srssis.bench.client import open_client, read_sample_buffers, sample_message
 from srssis.gltf import load_gltf
 from srssis.sampler import Sampler
 from srssis.scenes import registry

@@ -4,7 +4,7 @@ real Mitsuba samples from two cameras, and a present camera that moved past both
 import numpy as np
 import pytest
 
-from client_page import open_client, read_buffer, read_pixels, read_sample_buffers, sample_message
+from srssis.bench.client import open_client, read_buffer, read_pixels, read_sample_buffers, sample_message
 from srssis import codec
 from srssis.camera import Camera
 from srssis.display import to_display

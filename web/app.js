@@ -17,7 +17,7 @@ const SHADERS = ['fullscreen.vert.glsl', 'decode.frag.glsl', 'sample_gbuffer.ver
 // view name -> [forward-pass output, present mode, exposure gain]
 const VIEWS = {
   final: [OUTPUT.colour, VIEW.final, 1],
-  irradiance: [OUTPUT.irradiance, VIEW.final, 0.5], // as a 50 % grey surface would show it
+  irradiance: [OUTPUT.irradiance, VIEW.final, 'auto'], // exposed so the mean irradiance shows mid-grey
   albedo: [OUTPUT.albedo, VIEW.albedo, 1],
   filter: [OUTPUT.filter, VIEW.filter, 1],
   error: [OUTPUT.colour, VIEW.error, 1],
@@ -178,7 +178,8 @@ class App {
 
   draw() {
     const t0 = performance.now();
-    const [output, present, gain] = VIEWS[this.options.view] || VIEWS.final;
+    const [output, present, viewGain] = VIEWS[this.options.view] || VIEWS.final;
+    const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
     this.srPass.setSamples(this.samples.older, this.samples.newer);
     const colour = this.srPass.render(this.renderer, this.camera, output);
     this.presentPass.render(this.renderer, colour, { viewMode: present, background: output === OUTPUT.colour ? this.background : [0, 0, 0], reference: this.reference, gain });
@@ -186,6 +187,12 @@ class App {
     this.stats.sampleAgeMs = this.samples.newer ? performance.now() - this.samples.newer.arrival : null;
     [this.stats.width, this.stats.height] = this.size();
     this.ui?.update(this.stats);
+  }
+
+  autoGain() {
+    const [r, g, b] = this.samples.newer?.meanIrradiance || [1, 1, 1];
+    const luminance = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+    return luminance > 0 ? 0.18 / luminance : 1;
   }
 
   requestFrame() {

@@ -108,6 +108,43 @@ def render(
 
 
 @app.command()
+def quality(
+    scene: list[str] = typer.Option(["cornell"], help="Built-in scene or .glb path (repeat for several)."),
+    pose: str = typer.Option("default", help="Named pose of each scene."),
+    size: int = typer.Option(256, min=16, max=2048, help="Square display resolution."),
+    scales: str = typer.Option("2,3,4,6", help="Magnifications, comma-separated."),
+    ref_spp: int = typer.Option(1024, min=1, help="spp of each of the two seeded references."),
+    sample_spp: int = typer.Option(1024, min=1, help="spp of the (converged) samples."),
+    out: Optional[Path] = typer.Option(None, help="Write the rows as JSON here."),
+) -> None:
+    """PSNR of the real client (headless Chromium) against converged references, beside bilinear
+    irradiance upsampling, at each magnification. References are cached (srssis.references)."""
+    import tempfile
+
+    from .bench.harness import chromium, serving
+    from .bench.quality import measure
+
+    try:
+        magnifications = [float(s) for s in scales.split(",") if s.strip()]
+    except ValueError:
+        raise SrssisError(f"--scales: expected numbers separated by commas, not {scales!r}") from None
+    for name in scene:
+        registry.resolve(name)
+    rows = []
+    with serving() as url, tempfile.TemporaryDirectory() as profile, chromium(Path(profile)) as browser:
+        page = browser.new_page()
+        for name in scene:
+            rows += measure(page, url, name, pose, size, magnifications, ref_spp, sample_spp,
+                            progress=lambda s, k: err.print(f"{s} x{k:g} done"))
+    table = Table("scene", "scale", "method", "PSNR dB", "noise-corrected", "ceiling")
+    for r in rows:
+        table.add_row(r["scene"], f"{r['scale']:g}", r["method"], f"{r['psnr']:.2f}", f"{r['psnr_corrected']:.2f}", f"{r['ceiling']:.2f}")
+    Console().print(table)
+    if out is not None:
+        out.write_text(json.dumps(rows, indent=2))
+
+
+@app.command()
 def serve(
     host: str = typer.Option("127.0.0.1"),
     port: int = typer.Option(8000, min=1, max=65535),

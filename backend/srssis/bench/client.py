@@ -1,4 +1,4 @@
-"""Driving the SRSSIS client page (window.srssis) from Python Playwright."""
+"""Driving the SRSSIS client page (window.srssis) from Python Playwright: tests and the bench."""
 
 from __future__ import annotations
 

@@ -1,0 +1,1 @@
+"""Measuring the system: the real client in headless Chromium against converged references."""
