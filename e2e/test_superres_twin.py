@@ -83,3 +83,22 @@ def test_shader_matches_numpy_twin(loaded, outer, interpolate):
     if outer:
         assert 0 < (cls == OUTER).mean() < 0.5  # the moved camera uncovers surfaces the sample missed
     assert (cls == INNER).mean() > 0.4
+
+
+def test_albedo_and_filter_views(loaded):
+    from srssis.display import srgb8
+
+    page = loaded
+    page.evaluate("() => window.srssis.setOptions({view: 'albedo', outer: true})")
+    page.evaluate("() => window.srssis.renderFrame()")
+    shown = read_pixels(page)[..., :3].astype(int)
+    albedo = np.flipud(read_buffer(page, "albedo")[..., :3])
+    assert np.abs(shown - srgb8(albedo).astype(int)).max() <= 1
+    page.evaluate("() => window.srssis.setOptions({view: 'filter'})")
+    page.evaluate("() => window.srssis.renderFrame()")
+    pixels = read_pixels(page)[..., :3].reshape(-1, 1, 3).astype(int)
+    classes = np.rint(255 * np.array([(0.1, 0.75, 0.2), (1.0, 0.55, 0.0), (0.85, 0.1, 0.1), (0, 0, 0)])).astype(int)
+    nearest = np.abs(pixels - classes[None]).max(-1)  # within a rounding step of a class colour (or background)
+    assert (nearest.min(-1) <= 1).all()
+    assert set(np.unique(nearest.argmin(-1))) >= {0, 1, 2}  # inner, outer and none all occur here
+    page.evaluate("() => window.srssis.setOptions({view: 'final'})")
