@@ -95,7 +95,7 @@ class FrameEncoder:
             ctx.options = {"tune": "zerolatency", "preset": "veryfast", "level": "31",
                            "x264-params": f"keyint={self.keyframe_interval}:colorprim=bt709:transfer=bt709:colormatrix=bt709"}
         else:
-            ctx.options = {"deadline": "realtime", "cpu-used": "8", "lag-in-frames": "0", "g": str(self.keyframe_interval)}
+            ctx.options = {"deadline": "realtime", "cpu-used": "8", "lag-in-frames": "0", "g": str(self.keyframe_interval), "qmax": "24"}
         self._ctx = ctx
         self._frames = 0
 
