@@ -17,7 +17,8 @@ from srssis.bench.harness import chromium, free_port
 def server():
     port = free_port()
     srssis = str(Path(sys.executable).with_name("srssis"))
-    proc = subprocess.Popen([srssis, "serve", "--port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen([srssis, "serve", "--port", str(port), "--ice-hosts", "127.0.0.1"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, start_new_session=True)
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 120

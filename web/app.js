@@ -9,10 +9,12 @@ import { DecodePass } from './passes/DecodePass.js';
 import { SampleGBufferPass } from './passes/SampleGBufferPass.js';
 import { OUTPUT, SuperResolutionPass } from './passes/SuperResolutionPass.js';
 import { PresentPass, VIEW } from './passes/PresentPass.js';
+import { CodeReadPass, PixelStreamPass } from './passes/StreamPasses.js';
+import { LiveSampleSource } from './net.js';
 import { createUi } from './ui.js';
 
 const SHADERS = ['fullscreen.vert.glsl', 'decode.frag.glsl', 'sample_gbuffer.vert.glsl', 'sample_gbuffer.frag.glsl',
-  'superres.vert.glsl', 'superres.frag.glsl', 'present.frag.glsl'];
+  'superres.vert.glsl', 'superres.frag.glsl', 'present.frag.glsl', 'code.frag.glsl', 'blit.frag.glsl'];
 
 // view name -> [forward-pass output, present mode, exposure gain]
 const VIEWS = {
@@ -45,6 +47,11 @@ function optionsFromQuery(constants, defaultScene) {
     view: q.get('view') || 'final',
     alpha: num('alpha', 1),
     auto: flag('auto', true),
+    source: q.get('source') || 'live', // 'live' (WebRTC) or 'still' (POST /api/sample)
+    mode: q.get('mode') || 'srssis', // or 'pixel': the paper's pixel-streaming baseline
+    codec: q.get('codec') || 'h264',
+    targetRate: num('rate', 4),
+    maxSpp: num('maxspp', 256),
     ui: flag('ui', true),
     ...Object.fromEntries(Object.entries(sr).filter(([k]) => !k.startsWith('_'))),
     outer: flag('outer', sr.outer),
@@ -70,10 +77,15 @@ class App {
     this.gbufferPass = new SampleGBufferPass(shaders);
     this.srPass = new SuperResolutionPass(this.scene, shaders);
     this.presentPass = new PresentPass(shaders, this.constants.display);
+    this.codePass = new CodeReadPass(shaders, this.constants.stream);
+    this.pixelPass = new PixelStreamPass(shaders);
+    this.live = null;
+    this.pixelFrame = null;
     this.samples = new SampleStore(this.decodePass, this.gbufferPass);
     this.source = new StillSampleSource(this.options.scene);
     this.reference = null;
-    this.stats = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, width: 0, height: 0 };
+    this.stats = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, width: 0, height: 0,
+      sampleRate: 0, kbps: 0, latencyMs: null, framesReceived: 0, framesMatched: 0, framesDropped: 0, errors: 0, connection: 'none' };
     this.resize();
     this.setCamera(loaded.poses.default || Object.values(loaded.poses)[0] || this.fallbackPose());
     this.controls = new OrbitControls(this.camera, this.canvas);
@@ -83,8 +95,98 @@ class App {
     addEventListener('resize', () => { this.resize(); this.requestFrame(); });
     this.applyOptions();
     if (this.options.ui) this.ui = createUi(this);
-    if (this.options.auto) this.requestSample();
+    if (this.options.auto) {
+      if (this.options.source === 'live') this.connect().catch((e) => this.setStatus(`live: ${e.message}`));
+      else this.requestSample();
+    }
     this.requestFrame();
+  }
+
+  setStatus(text) {
+    document.getElementById('status').textContent = text;
+  }
+
+  // --- live session ----------------------------------------------------------------------------
+  async connect(options = {}) {
+    this.disconnect();
+    Object.assign(this.options, options);
+    const [w, h] = this.size();
+    this.samples.clear();
+    this.pixelFrame = null;
+    this.live = new LiveSampleSource({
+      scene: this.options.scene, mode: this.options.mode, codec: this.options.codec, width: w, height: h,
+      scale: this.options.scale, targetRate: this.options.targetRate, maxSpp: this.options.maxSpp,
+      onFrame: (texture, lookup) => this.onLiveFrame(texture, lookup),
+      onMessage: (m) => this.onLiveMessage(m),
+      onState: (state) => { this.stats.connection = state; },
+    });
+    await this.live.connect();
+    this.stats.connection = 'open';
+    this.lastPose = null;
+    this.sendPose();
+    this.loop();
+    return this.live.session;
+  }
+
+  disconnect() {
+    this.live?.close();
+    this.live = null;
+    this.stats.connection = 'none';
+  }
+
+  onLiveMessage(message) {
+    if (message.type === 'error') this.stats.errors += 1;
+    if (message.type === 'frame') this.stats.kbps = message.kbps;
+  }
+
+  onLiveFrame(texture, lookup) {
+    const seq = this.codePass.read(this.renderer, texture);
+    const message = lookup(seq);
+    Object.assign(this.stats, { framesReceived: this.live.counts.received, framesMatched: this.live.counts.matched, framesDropped: this.live.counts.dropped });
+    if (!message) return;
+    const meta = message.meta;
+    if (this.options.mode === 'pixel') {
+      this.pixelFrame = { texture, meta, arrival: performance.now() };
+    } else {
+      const frame = this.samples.pushTexture(this.renderer, this.scene, texture, meta);
+      if (frame.interval) this.sampleInterval = this.sampleInterval ? 0.7 * this.sampleInterval + 0.3 * frame.interval : frame.interval;
+      this.srPass.setSamples(this.samples.older, this.samples.newer);
+    }
+    this.stats.samplesReceived += 1;
+    this.stats.sampleRate = this.sampleInterval ? 1000 / this.sampleInterval : 0;
+    this.stats.spp = meta.spp;
+    this.stats.renderMs = meta.render_ms;
+    // latency (eq. 13): from a pose sent to the first frame shown for it; refinements do not count
+    if (message.pose_t != null && message.pose_seq !== this.lastPoseSeqShown) this.stats.latencyMs = performance.now() - message.pose_t;
+    this.lastPoseSeqShown = message.pose_seq;
+    this.lastFrameMessage = message;
+    this.requestFrame();
+  }
+
+  sendPose() {
+    if (!this.live) return;
+    const state = this.getCamera();
+    const key = JSON.stringify(state);
+    if (key === this.lastPose) return;
+    if (this.live.sendPose(state, performance.now())) this.lastPose = key;
+  }
+
+  // While live: one pose up per display frame at most (coalesced), and interpolation needs redraws.
+  loop() {
+    if (!this.live || this.looping) return;
+    this.looping = true;
+    const tick = () => {
+      if (!this.live) { this.looping = false; return; }
+      this.sendPose();
+      this.requestFrame().then(() => requestAnimationFrame(tick));
+    };
+    requestAnimationFrame(tick);
+  }
+
+  interpolationAlpha() {
+    const newer = this.samples.newer;
+    if (!this.live || !newer || !this.sampleInterval) return this.options.alpha;
+    return Math.min((performance.now() - newer.arrival) / this.sampleInterval, 1); // eq. 11
   }
 
   environmentColour() {
@@ -178,6 +280,13 @@ class App {
 
   draw() {
     const t0 = performance.now();
+    if (this.options.mode === 'pixel' && this.live) {
+      if (this.pixelFrame) this.pixelPass.render(this.renderer, this.pixelFrame.texture, this.pixelFrame.meta.width, this.pixelFrame.meta.height);
+      this.stats.frameMs = performance.now() - t0;
+      this.ui?.update(this.stats);
+      return;
+    }
+    this.srPass.setAlpha(this.interpolationAlpha());
     const [output, present, viewGain] = VIEWS[this.options.view] || VIEWS.final;
     const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
     this.srPass.setSamples(this.samples.older, this.samples.newer);
@@ -253,6 +362,9 @@ window.srssis = {
   readPixels: () => app.readPixels(),
   readBuffer: (name) => app.readBuffer(name),
   readSampleBuffers: (which) => app.readSampleBuffers(which),
+  connect: (options) => app.connect(options),
+  disconnect: () => app.disconnect(),
+  sendRaw: (text) => app.live?.send(text),
 };
 ready.catch((error) => {
   document.getElementById('status').textContent = `error: ${error.message}`;

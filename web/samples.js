@@ -45,13 +45,20 @@ export class SampleStore {
   // sample: {meta, encoded, mean_irradiance}; becomes the newer frame, the newer one the older.
   async push(renderer, scene, sample) {
     const texture = await textureFromEncoded(sample.encoded);
-    const meta = sample.meta;
+    const frame = this.pushTexture(renderer, scene, texture, sample.meta);
+    texture.dispose();
+    return frame;
+  }
+
+  // An encoded sample already in a texture (a PNG, or a live video frame with the image at its top-left).
+  pushTexture(renderer, scene, texture, meta) {
     const slot = this.frames.length ? 1 - this.frames[this.frames.length - 1].slot : 0;
     const camera = cameraFromState(meta.camera);
     const irradiance = this.decodePass.render(renderer, slot, texture, meta);
     const gbuffer = this.gbufferPass.render(renderer, slot, scene, camera, meta.width, meta.height);
-    texture.dispose();
-    const frame = { slot, meta, camera, irradiance, gbuffer, meanIrradiance: sample.mean_irradiance || meta.mean_irradiance || [0, 0, 0], arrival: performance.now() };
+    const now = performance.now();
+    const interval = this.newer ? now - this.newer.arrival : null;
+    const frame = { slot, meta, camera, irradiance, gbuffer, meanIrradiance: meta.mean_irradiance || [0, 0, 0], arrival: now, interval };
     this.frames = [...this.frames.filter((f) => f.slot !== slot), frame].slice(-2);
     this.received += 1;
     return frame;

@@ -5,11 +5,15 @@ from __future__ import annotations
 
 import html
 import math
+import os
 from contextlib import asynccontextmanager
 from functools import lru_cache
 from pathlib import Path
 
+from typing import Literal
+
 from fastapi import FastAPI, HTTPException, Request
+from pydantic import BaseModel, ConfigDict, Field
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
@@ -18,9 +22,31 @@ from starlette.concurrency import run_in_threadpool
 
 from . import SrssisError, __version__, shared
 from .scenes import registry
+from .session import SessionManager, SessionOptions, use_ice_hosts
 from .still import RenderService, SampleRequest, ServiceBusy, StillRequest, sample_response
 
-SHARED_FILES = ("constants.json", "camera.schema.json")
+
+class SessionRequest(BaseModel):
+    """POST /api/session: what a live session should stream."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    scene: str = Field(max_length=200)
+    mode: Literal["srssis", "pixel"] = "srssis"
+    codec: Literal["h264", "vp8"] = "h264"
+    width: int = Field(ge=16, le=4096)
+    height: int = Field(ge=16, le=4096)
+    scale: float = Field(4.0, ge=1, le=16)
+    target_rate: float = Field(4.0, gt=0, le=60)
+    max_spp: int = Field(256, ge=1, le=65536)
+    bitrate: int = Field(1_500_000, ge=100_000, le=20_000_000)
+
+
+class AnswerRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    sdp: str = Field(max_length=100_000)
+    type: Literal["answer"]
+
+SHARED_FILES = ("constants.json", "camera.schema.json", "protocol.json")
 ROOT = Path(__file__).resolve().parents[2]
 # The client's own modules and the npm packages it imports: served locally, never from a CDN.
 STATIC_MOUNTS = {"/web": ROOT / "web", "/vendor/three": ROOT / "node_modules" / "three", "/vendor/lil-gui": ROOT / "node_modules" / "lil-gui" / "dist"}
@@ -115,17 +141,22 @@ async def _validation_error(_request: Request, exc: RequestValidationError) -> J
     return JSONResponse(status_code=422, content={"detail": _json_safe(jsonable_encoder(exc.errors()))})
 
 
-def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: RenderService | None = None) -> FastAPI:
+def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: RenderService | None = None,
+               ice_hosts: list[str] | None = None, max_sessions: int | None = None) -> FastAPI:
     catalog = SceneCatalog(default_scene)
     service = render_service if render_service is not None else RenderService()
+    sessions = SessionManager(service, max_sessions)
+    hosts = ice_hosts if ice_hosts is not None else [h for h in os.environ.get("SRSSIS_ICE_HOSTS", "").split(",") if h.strip()]
+    use_ice_hosts([h.strip() for h in hosts])
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI):
         yield
+        await sessions.close_all()
         service.close()
 
     app = FastAPI(title="SRSSIS-web", version=__version__, lifespan=lifespan)
-    app.state.catalog, app.state.render_service = catalog, service
+    app.state.catalog, app.state.render_service, app.state.sessions = catalog, service, sessions
     app.add_exception_handler(RequestValidationError, _validation_error)
 
     @app.get("/")
@@ -166,6 +197,33 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: Rend
         except SrssisError as exc:
             raise HTTPException(status_code=400, detail=str(exc)) from None
         return sample_response(frame)
+
+    @app.post("/api/session")
+    async def open_session(body: SessionRequest) -> dict:
+        """Signalling, step 1: a session and the server's SDP offer (video track + data channel)."""
+        path = await run_in_threadpool(catalog.path, body.scene)
+        if sessions.full():
+            raise HTTPException(status_code=503, detail=f"too many live sessions ({sessions.max_sessions}); try again later")
+        options = SessionOptions(scene=body.scene, scene_path=str(path), **body.model_dump(exclude={"scene"}))
+        session, sdp = await sessions.open(options)
+        return {"session": session.id, "sdp": sdp, "type": "offer"}
+
+    @app.post("/api/session/{session_id}/answer", status_code=204)
+    async def answer_session(session_id: str, body: AnswerRequest) -> None:
+        """Signalling, step 2: the browser's answer; the session then lives on the peer connection."""
+        session = sessions.sessions.get(session_id)
+        if session is None:
+            raise HTTPException(status_code=404, detail=f"no session {session_id!r}")
+        try:
+            await session.accept(body.sdp)
+        except Exception as exc:  # aiortc raises ValueError and others on SDP it cannot use
+            await session.close()
+            raise HTTPException(status_code=400, detail=f"unusable answer: {type(exc).__name__}: {exc}"[:300]) from None
+
+    @app.get("/api/sessions")
+    def list_sessions() -> list[dict]:
+        return [{"id": s.id, "scene": s.options.scene, "mode": s.options.mode, "frames": s.frames_sent,
+                 "state": s.pc.connectionState} for s in sessions.sessions.values()]
 
     @app.get("/shared/{filename}")
     def shared_file(filename: str) -> FileResponse:

@@ -150,13 +150,16 @@ def serve(
     port: int = typer.Option(8000, min=1, max=65535),
     scene: str = typer.Option(registry.DEFAULT_SCENE, help="Default scene: built-in name or .glb/.gltf path."),
     open_browser: bool = typer.Option(False, "--open", help="Open the page in a browser once serving (needs a display)."),
+    ice_hosts: Optional[str] = typer.Option(None, help="Comma-separated host candidates to offer (e.g. 127.0.0.1 on a loopback-only network); default $SRSSIS_ICE_HOSTS."),
+    max_sessions: Optional[int] = typer.Option(None, min=1, max=256, help="Live sessions at once."),
 ) -> None:
     """Serve the web client, the scenes and the JSON API."""
     import uvicorn
 
     from .api import create_app
 
-    app_ = create_app(default_scene=scene)
+    hosts = [h.strip() for h in ice_hosts.split(",") if h.strip()] if ice_hosts is not None else None
+    app_ = create_app(default_scene=scene, ice_hosts=hosts, max_sessions=max_sessions)
     if open_browser:
         _open_when_up(f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/")
     uvicorn.run(app_, host=host, port=port, log_level="info")

@@ -157,6 +157,13 @@ class RenderService:
         future.add_done_callback(self._release)
         return future
 
+    async def run(self, fn: Callable[[], object]):
+        """fn() on the render thread(s), behind whatever is queued there: live sessions render through
+        here, so still and live renders never run Mitsuba at once, and sessions take turns (FIFO)."""
+        if self._closed:
+            raise ServiceBusy("the render service is shutting down")
+        return await asyncio.wrap_future(self._executor.submit(fn))
+
     async def render(self, request: StillRequest) -> EncodedFrame:
         # A cancelled await (client gone) cancels the render if it has not started yet.
         return await asyncio.wrap_future(self.submit(request))

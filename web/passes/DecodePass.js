@@ -10,7 +10,7 @@ export class DecodePass {
       glslVersion: THREE.GLSL3,
       vertexShader: shaders['fullscreen.vert.glsl'],
       fragmentShader: shaders['decode.frag.glsl'],
-      uniforms: { encoded: { value: null }, mapA: { value: 1 }, mapB: { value: 1 } },
+      uniforms: { encoded: { value: null }, mapA: { value: 1 }, mapB: { value: 1 }, contentSize: { value: new THREE.Vector2(1, 1) } },
       depthTest: false,
       depthWrite: false,
     });
@@ -27,6 +27,7 @@ export class DecodePass {
     this.material.uniforms.encoded.value = encodedTexture;
     this.material.uniforms.mapA.value = meta.a;
     this.material.uniforms.mapB.value = meta.b;
+    this.material.uniforms.contentSize.value.set(meta.width, meta.height);
     renderer.setRenderTarget(this.targets[slot]);
     this.quad.render(renderer);
     renderer.setRenderTarget(null);

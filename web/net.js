@@ -1,0 +1,134 @@
+// The live sample source: a WebRTC session with the server. Poses go up the "control" data
+// channel, frame metadata comes down it, sample frames come down the video track. Every video
+// frame carries its own sequence number (a code strip under the image, read on the GPU), so a
+// decoded frame is applied with the metadata sent for that very frame, or not at all.
+import * as THREE from 'three';
+
+function waitForIce(pc) {
+  if (pc.iceGatheringState === 'complete') return Promise.resolve();
+  return new Promise((resolve) => {
+    const check = () => pc.iceGatheringState === 'complete' && resolve();
+    pc.addEventListener('icegatheringstatechange', check);
+    setTimeout(resolve, 5000); // what was gathered by then is offered
+  });
+}
+
+export class LiveSampleSource {
+  // handlers: onFrame(texture, message, seq) for a matched frame; onMessage(message) for the others
+  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, onFrame, onMessage, onState }) {
+    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, onFrame, onMessage, onState });
+    this.metas = new Map(); // seq -> frame message, until its video frame is shown
+    this.counts = { received: 0, matched: 0, dropped: 0 };
+    this.texture = null;
+    this.poseSeq = 0;
+    this.state = 'new';
+  }
+
+  // The server offers (video track + data channel) and the browser answers: see srssis.session.
+  async connect() {
+    const response = await fetch('/api/session', {
+      method: 'POST',
+      headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify({
+        scene: this.scene, mode: this.mode, codec: this.codec, width: this.width, height: this.height,
+        scale: this.scale, target_rate: this.targetRate, max_spp: this.maxSpp,
+      }),
+    });
+    if (!response.ok) throw new Error(`session refused: HTTP ${response.status} ${await response.text()}`);
+    const offer = await response.json();
+    this.session = offer.session;
+    this.pc = new RTCPeerConnection();
+    this.pc.onconnectionstatechange = () => ['failed', 'disconnected', 'closed'].includes(this.pc.connectionState) && this.setState(this.pc.connectionState);
+    const opened = new Promise((resolve, reject) => {
+      this.pc.ondatachannel = (e) => {
+        this.channel = e.channel;
+        this.channel.onmessage = (m) => this.onChannelMessage(m.data);
+        this.channel.onclose = () => this.setState('closed');
+        if (this.channel.readyState === 'open') resolve();
+        else this.channel.onopen = () => resolve();
+      };
+      setTimeout(() => reject(new Error('the data channel did not open')), 20000);
+    });
+    this.video = document.createElement('video');
+    this.video.muted = true;
+    this.video.playsInline = true;
+    this.pc.ontrack = (e) => {
+      this.video.srcObject = new MediaStream([e.track]);
+      this.video.play().catch(() => {});
+      this.video.requestVideoFrameCallback((now, meta) => this.onVideoFrame(now, meta));
+    };
+    await this.pc.setRemoteDescription({ type: 'offer', sdp: offer.sdp });
+    await this.pc.setLocalDescription(await this.pc.createAnswer());
+    await waitForIce(this.pc);
+    const answered = await fetch(`/api/session/${this.session}/answer`, {
+      method: 'POST',
+      headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify({ sdp: this.pc.localDescription.sdp, type: 'answer' }),
+    });
+    if (!answered.ok) throw new Error(`answer refused: HTTP ${answered.status} ${await answered.text()}`);
+    await opened;
+    this.setState('open');
+  }
+
+  setState(state) {
+    this.state = state;
+    this.onState?.(state);
+  }
+
+  onChannelMessage(text) {
+    let message;
+    try {
+      message = JSON.parse(text);
+    } catch {
+      return;
+    }
+    if (message.type === 'frame' && Number.isInteger(message.seq) && message.meta) {
+      this.metas.set(message.seq % 65536, message);
+      if (this.metas.size > 64) this.metas.delete(this.metas.keys().next().value); // never matched: gone
+    }
+    this.onMessage?.(message);
+  }
+
+  onVideoFrame() {
+    if (this.state === 'closed') return;
+    this.video.requestVideoFrameCallback((now, meta) => this.onVideoFrame(now, meta));
+    this.counts.received += 1;
+    if (!this.texture) {
+      this.texture = new THREE.VideoTexture(this.video); // sized by videoWidth/videoHeight, re-uploadable
+      this.texture.colorSpace = THREE.NoColorSpace;
+      this.texture.flipY = false; // rows as the video stores them: top first
+      this.texture.minFilter = THREE.NearestFilter;
+      this.texture.magFilter = THREE.NearestFilter;
+      this.texture.generateMipmaps = false;
+    }
+    this.texture.needsUpdate = true; // uploads whatever frame the video holds now: its code says which
+    this.onFrame?.(this.texture, (seq) => {
+      const message = this.metas.get(seq);
+      if (!message) {
+        this.counts.dropped += 1;
+        return null;
+      }
+      this.metas.delete(seq);
+      this.counts.matched += 1;
+      return message;
+    });
+  }
+
+  sendPose(camera, t) {
+    if (this.channel?.readyState !== 'open') return false;
+    this.channel.send(JSON.stringify({ type: 'pose', seq: this.poseSeq++, camera, t }));
+    return true;
+  }
+
+  send(message) {
+    if (this.channel?.readyState === 'open') this.channel.send(typeof message === 'string' ? message : JSON.stringify(message));
+  }
+
+  close() {
+    this.state = 'closed';
+    this.channel?.close();
+    this.pc?.close();
+    this.video?.pause();
+    this.texture?.dispose();
+  }
+}
