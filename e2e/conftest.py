@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -13,12 +14,15 @@ import pytest
 from srssis.bench.harness import chromium, free_port
 
 
-@pytest.fixture(scope="session")
-def server():
+@contextmanager
+def running_server(log_path: Path, *args: str):
+    """`srssis serve` in its own process group on a free port (loopback host candidates), its
+    output in a file (a pipe nobody reads would fill and stall it)."""
     port = free_port()
     srssis = str(Path(sys.executable).with_name("srssis"))
-    proc = subprocess.Popen([srssis, "serve", "--port", str(port), "--ice-hosts", "127.0.0.1"], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, start_new_session=True)
+    with open(log_path, "wb") as log:
+        proc = subprocess.Popen([srssis, "serve", "--port", str(port), "--ice-hosts", "127.0.0.1", *args],
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 120
@@ -28,12 +32,25 @@ def server():
                 break
             except OSError:
                 if proc.poll() is not None or time.monotonic() > deadline:
-                    raise RuntimeError(f"server did not start:\n{proc.stdout.read().decode()}")
+                    raise RuntimeError(f"server did not start:\n{log_path.read_text()}")
                 time.sleep(0.3)
         yield url
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=20)
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory):
+    with running_server(tmp_path_factory.mktemp("server") / "serve.log") as url:
+        yield url
+
+
+@pytest.fixture(scope="session")
+def server_of_two(tmp_path_factory):
+    """A server that takes two live sessions at most."""
+    with running_server(tmp_path_factory.mktemp("server2") / "serve.log", "--max-sessions", "2") as url:
+        yield url
 
 
 @pytest.fixture(scope="session")

@@ -33,8 +33,8 @@ def test_codes_and_flat_colours_survive_the_codec(codec, size):
         assert frame.shape[:2] == frame_size(w, h)[::-1]
         assert read_code(frame) == seq % 65536
         inner = frame[2 : h - 2, 2 : w - 2].astype(int)
-        # H.264 (the default) is exact to 2 levels; VP8 (the fallback) quantizes its P-frames harder
-        assert np.abs(inner - img[0, 0].astype(int)).max() <= (2 if codec == "h264" else 6)
+        # H.264 (the default) within 3 levels through swscale both ways; VP8 (the fallback) quantizes its P-frames harder
+        assert np.abs(inner - img[0, 0].astype(int)).max() <= (3 if codec == "h264" else 6)
 
 
 def test_encoder_reports_its_bytes_and_keyframes():

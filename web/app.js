@@ -61,8 +61,9 @@ function optionsFromQuery(constants, defaultScene) {
 
 class App {
   async init() {
-    const [constants, health] = await Promise.all(['/shared/constants.json', '/api/health'].map((u) => fetch(u).then((r) => r.json())));
+    const [constants, protocol, health] = await Promise.all(['/shared/constants.json', '/shared/protocol.json', '/api/health'].map((u) => fetch(u).then((r) => r.json())));
     this.constants = constants;
+    this.protocol = protocol;
     this.options = optionsFromQuery(constants, health.default_scene);
     const [shaders, loaded] = await Promise.all([loadShaders(SHADERS), loadScene(`/scenes/${encodeURIComponent(this.options.scene)}.glb`)]);
     this.loaded = loaded;
@@ -125,10 +126,13 @@ class App {
     this.lastPose = null;
     this.sendPose();
     this.loop();
+    const pingMs = 1000 * (this.protocol.limits.ping_interval_s);
+    this.pinger = setInterval(() => this.live?.send({ type: 'ping', t: performance.now() }), pingMs);
     return this.live.session;
   }
 
   disconnect() {
+    clearInterval(this.pinger);
     this.live?.close();
     this.live = null;
     this.stats.connection = 'none';
@@ -142,7 +146,8 @@ class App {
   onLiveFrame(texture, lookup) {
     const seq = this.codePass.read(this.renderer, texture);
     const message = lookup(seq);
-    Object.assign(this.stats, { framesReceived: this.live.counts.received, framesMatched: this.live.counts.matched, framesDropped: this.live.counts.dropped });
+    const c = this.live.counts; // distinct frames: a callback that saw a frame again is not another
+    Object.assign(this.stats, { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped });
     if (!message) return;
     const meta = message.meta;
     if (this.options.mode === 'pixel') {
@@ -234,6 +239,7 @@ class App {
     this.camera.updateProjectionMatrix();
     this.camera.matrixAutoUpdate = true;
     if (this.controls) this.controls.target.copy(this.orbitTarget());
+    this.sendPose(); // now, not only on the next display frame (a hidden tab gets few)
     this.requestFrame();
   }
 

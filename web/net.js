@@ -18,7 +18,9 @@ export class LiveSampleSource {
   constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, onFrame, onMessage, onState }) {
     Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, onFrame, onMessage, onState });
     this.metas = new Map(); // seq -> frame message, until its video frame is shown
-    this.counts = { received: 0, matched: 0, dropped: 0 };
+    this.counts = { received: 0, matched: 0, dropped: 0, duplicates: 0 };
+    this.applied = new Set(); // recent seqs: a callback that sees an applied frame again is no loss
+    this.pending = null; // a frame whose metadata has not arrived yet
     this.texture = null;
     this.poseSeq = 0;
     this.state = 'new';
@@ -87,12 +89,20 @@ export class LiveSampleSource {
       if (this.metas.size > 64) this.metas.delete(this.metas.keys().next().value); // never matched: gone
     }
     this.onMessage?.(message);
+    if (message.type === 'frame' && this.pending === message.seq % 65536) this.applyCurrentFrame(); // it came first
   }
 
   onVideoFrame() {
     if (this.state === 'closed') return;
     this.video.requestVideoFrameCallback((now, meta) => this.onVideoFrame(now, meta));
     this.counts.received += 1;
+    if (this.pending !== null) this.counts.dropped += 1; // its metadata never came
+    this.pending = null;
+    this.applyCurrentFrame();
+  }
+
+  // Uploads whatever frame the video holds now and applies it if its code names known metadata.
+  applyCurrentFrame() {
     if (!this.texture) {
       this.texture = new THREE.VideoTexture(this.video); // sized by videoWidth/videoHeight, re-uploadable
       this.texture.colorSpace = THREE.NoColorSpace;
@@ -103,12 +113,19 @@ export class LiveSampleSource {
     }
     this.texture.needsUpdate = true; // uploads whatever frame the video holds now: its code says which
     this.onFrame?.(this.texture, (seq) => {
-      const message = this.metas.get(seq);
-      if (!message) {
-        this.counts.dropped += 1;
+      if (this.applied.has(seq)) {
+        this.counts.duplicates += 1;
         return null;
       }
+      const message = this.metas.get(seq);
+      if (!message) {
+        this.pending = seq;
+        return null;
+      }
+      this.pending = null;
       this.metas.delete(seq);
+      this.applied.add(seq);
+      if (this.applied.size > 64) this.applied.delete(this.applied.values().next().value);
       this.counts.matched += 1;
       return message;
     });

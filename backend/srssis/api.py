@@ -16,11 +16,12 @@ from fastapi import FastAPI, HTTPException, Request
 from pydantic import BaseModel, ConfigDict, Field
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from . import SrssisError, __version__, shared
+from .sample_io import png_bytes
 from .scenes import registry
 from .session import SessionManager, SessionOptions, use_ice_hosts
 from .still import RenderService, SampleRequest, ServiceBusy, StillRequest, sample_response
@@ -219,6 +220,16 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: Rend
         except Exception as exc:  # aiortc raises ValueError and others on SDP it cannot use
             await session.close()
             raise HTTPException(status_code=400, detail=f"unusable answer: {type(exc).__name__}: {exc}"[:300]) from None
+
+    @app.get("/api/session/{session_id}/frames/{seq}")
+    def sent_frame(session_id: str, seq: int) -> Response:
+        """One of a session's last frames exactly as it went into the video encoder (PNG): what the
+        client's decoded frame must equal."""
+        session = sessions.sessions.get(session_id)
+        image = session.sent_images.get(seq) if session is not None else None
+        if image is None:
+            raise HTTPException(status_code=404, detail=f"no frame {seq} of session {session_id!r} kept")
+        return Response(png_bytes(image), media_type="image/png")
 
     @app.get("/api/sessions")
     def list_sessions() -> list[dict]:

@@ -32,11 +32,18 @@ class OptionsMessage(_Message):
     max_spp: int | None = Field(None, ge=1, le=_OPTIONS["max_spp"]["maximum"])
 
 
+class PingMessage(_Message):
+    """Keeps a session alive while its camera rests: a client silent for silence_timeout_s is gone."""
+
+    type: Literal["ping"]
+    t: float | None = None
+
+
 class BadMessage(ValueError):
     pass
 
 
-def parse_up(raw: str | bytes) -> PoseMessage | OptionsMessage:
+def parse_up(raw: str | bytes) -> PoseMessage | OptionsMessage | PingMessage:
     """A client message, or BadMessage saying in one line what is wrong with it."""
     if isinstance(raw, bytes):
         raise BadMessage("binary messages are not part of the protocol")
@@ -47,7 +54,7 @@ def parse_up(raw: str | bytes) -> PoseMessage | OptionsMessage:
     except json.JSONDecodeError as exc:
         raise BadMessage(f"not JSON ({exc.msg})") from None
     kind = data.get("type") if isinstance(data, dict) else None
-    model = {"pose": PoseMessage, "options": OptionsMessage}.get(kind)
+    model = {"pose": PoseMessage, "options": OptionsMessage, "ping": PingMessage}.get(kind)
     if model is None:
         raise BadMessage(f"unknown message type {kind!r}")
     try:

@@ -24,6 +24,7 @@ from .stream import VIDEO_CLOCK, FrameEncoder, with_code
 log = logging.getLogger(__name__)
 
 MOVING_SPP_RANGE = (1, 64)
+SENT_IMAGES_KEPT = 8
 CONNECT_TIMEOUT_S = 30.0
 
 
@@ -100,8 +101,9 @@ class LiveSession:
         self.sample = None
         self.frame_seq = 0
         self.frames_sent = 0
+        self.sent_images: dict[int, np.ndarray] = {}
         self.cost_ms_per_path = None  # measured render cost, for the adaptive spp
-        self.started = time.monotonic()
+        self.started = self.last_heard = time.monotonic()
         self.errors = ErrorLimiter(protocol.PROTOCOL["limits"]["errors_per_second"])
         self.messages_this_second, self.second = 0, int(time.monotonic())
         self._wake = asyncio.Event()
@@ -126,6 +128,16 @@ class LiveSession:
     async def accept(self, answer_sdp: str) -> None:
         await self.pc.setRemoteDescription(RTCSessionDescription(sdp=answer_sdp, type="answer"))
         self._task = asyncio.create_task(self._run())
+        self._watchdog = asyncio.create_task(self._watch())
+
+    async def _watch(self) -> None:
+        """A client that vanished without closing (a killed tab) falls silent: release it."""
+        timeout = protocol.PROTOCOL["limits"]["silence_timeout_s"]
+        while not self.closed:
+            await asyncio.sleep(1.0)
+            if time.monotonic() - self.last_heard > timeout:
+                log.info("session %s silent for %.0f s: closing", self.id, timeout)
+                await self.close()
 
     def _on_channel(self, channel) -> None:
         self.channel = channel
@@ -161,6 +173,7 @@ class LiveSession:
             self._send(protocol.error_message(why))
 
     def _on_message(self, raw) -> None:
+        self.last_heard = time.monotonic()
         if self._flooding():
             return self._reject("too many messages: ignored")
         try:
@@ -216,7 +229,10 @@ class LiveSession:
         else:
             image, mapping = encode_sample(sample)
             meta = sample_meta(sample, mapping, self.options.scene)
+        meta = {**meta, "mode": self.options.mode}
         seq = self.frame_seq
+        self.sent_images[seq] = image  # what went into the encoder, for checking what came out
+        self.sent_images.pop(seq - SENT_IMAGES_KEPT, None)
         pts = int((time.monotonic() - self.started) * VIDEO_CLOCK)
         packets = self.encoder.encode(with_code(image, seq), pts)
         size = sum(p.size for p in packets)
@@ -256,8 +272,9 @@ class LiveSession:
         if self.closed:
             return
         self.closed = True
-        if self._task is not None and self._task is not asyncio.current_task():
-            self._task.cancel()
+        for task in (self._task, getattr(self, "_watchdog", None)):
+            if task is not None and task is not asyncio.current_task():
+                task.cancel()
         self.sample = None
         await self.pc.close()
         self.manager.sessions.pop(self.id, None)

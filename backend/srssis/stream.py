@@ -16,6 +16,7 @@ from . import shared
 VIDEO_CLOCK = 90_000  # RTP video clock rate
 _LIBS = {"h264": "libx264", "vp8": "libvpx"}
 _MATRIX = {"h264": "ITU709", "vp8": "ITU601"}
+CRF = 4  # x264 constant-rate factor: transparent for irradiance (the bitrate cap still holds)
 
 
 def _cfg() -> dict:
@@ -89,12 +90,16 @@ class FrameEncoder:
         ctx.pix_fmt = "yuv420p"
         ctx.time_base = fractions.Fraction(1, VIDEO_CLOCK)
         ctx.framerate = self.frame_rate
-        ctx.bit_rate = self.bitrate
         if self.codec_name == "h264":
             ctx.profile = "Baseline"
+            # Constant quality, capped at the session's bitrate: average-bitrate control starts every
+            # stream (and every resize) at a coarse quantizer, smearing irradiance by tens of levels.
+            kbit = max(self.bitrate // 1000, 100)
             ctx.options = {"tune": "zerolatency", "preset": "veryfast", "level": "31",
-                           "x264-params": f"keyint={self.keyframe_interval}:colorprim=bt709:transfer=bt709:colormatrix=bt709"}
+                           "x264-params": f"keyint=infinite:scenecut=0:crf={CRF}:vbv-maxrate={kbit}:vbv-bufsize={kbit}"
+}
         else:
+            ctx.bit_rate = self.bitrate
             ctx.options = {"deadline": "realtime", "cpu-used": "8", "lag-in-frames": "0", "g": str(self.keyframe_interval), "qmax": "24"}
         self._ctx = ctx
         self._frames = 0

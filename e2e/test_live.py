@@ -1,0 +1,199 @@
+"""Live collaborative rendering: Chromium and the server over WebRTC on loopback, real aiortc,
+real H.264, real Mitsuba."""
+
+import io
+import json
+import time
+import urllib.error
+import urllib.request
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from srssis import codec
+from srssis.bench.client import read_sample_buffers
+from srssis.camera import Camera
+from srssis.gltf import load_gltf
+from srssis.scenes import registry
+
+W, H, SCALE = 192, 144, 4
+
+
+def _connect(page, server, scene="cornell", **query):
+    params = {"scene": scene, "width": W, "height": H, "scale": SCALE, "ui": 0, "auto": 0, **query}
+    page.goto(f"{server}/?" + "&".join(f"{k}={v}" for k, v in params.items()))
+    page.evaluate("() => window.srssis.ready")
+    page.evaluate("() => window.srssis.connect()")
+    return page
+
+
+def _stats(page):
+    return page.evaluate("() => window.srssis.stats")
+
+
+def _wait(page, predicate, timeout=60, what="condition"):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        stats = _stats(page)
+        if predicate(stats):
+            return stats
+        time.sleep(0.2)
+    raise AssertionError(f"timed out waiting for {what}: {_stats(page)}")
+
+
+def _post(url, body):
+    req = urllib.request.Request(url, data=json.dumps(body).encode(), headers={"Content-Type": "application/json"}, method="POST")
+    try:
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return r.status, json.loads(r.read() or b"null")
+    except urllib.error.HTTPError as exc:
+        return exc.code, json.loads(exc.read() or b"null")
+
+
+def _sessions(server):
+    with urllib.request.urlopen(server + "/api/sessions", timeout=10) as r:
+        return json.loads(r.read())
+
+
+def _newest_camera(page) -> Camera:
+    return Camera(**page.evaluate("() => window.srssis.app.samples.newer.meta.camera"))
+
+
+def test_frames_arrive_matched_and_follow_the_camera(page, server):
+    _connect(page, server)
+    first = _wait(page, lambda s: s["framesMatched"] >= 2, what="two matched frames")
+    assert first["framesDropped"] == 0 and first["framesMatched"] >= first["framesReceived"] - 1  # one may await its metadata
+    corner = load_gltf(registry.builtin_path("cornell")).poses["corner"]
+    page.evaluate("(c) => window.srssis.setCamera(c)", corner.model_dump())
+    before = _stats(page)["framesMatched"]
+    _wait(page, lambda s: s["framesMatched"] >= before + 1 and s["latencyMs"] is not None, what="a frame after the move")
+    # within a bounded number of samples, the newest sample is rendered from the new pose
+    _wait(page, lambda s: np.allclose(_newest_camera(page).matrix, corner.matrix, atol=1e-6), timeout=30, what="the new pose")
+    stats = _stats(page)
+    assert stats["framesDropped"] == 0
+    assert stats["kbps"] > 0 and stats["spp"] >= 1
+
+
+def test_decoded_irradiance_equals_what_the_server_sent(page, server):
+    """The H.264 colour test: the bytes that went into the server's encoder against what the client
+    decoded from the video, read back through the same decode path."""
+    _connect(page, server)
+    _wait(page, lambda s: s["framesMatched"] >= 3, what="frames")
+    irr, _, meta = read_sample_buffers(page, "newer")
+    seq = page.evaluate("() => window.srssis.app.lastFrameMessage.seq")
+    session = page.evaluate("() => window.srssis.app.live.session")
+    with urllib.request.urlopen(f"{server}/api/session/{session}/frames/{seq}", timeout=10) as r:
+        sent = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB")).astype(float)
+    mapping = codec.Mapping(imax=meta["imax"], a=meta["a"], b=meta["b"])
+    received = codec.encode_continuous(np.flipud(irr[..., :3]), mapping)  # back to bytes, rows down
+    assert received.shape == sent.shape
+    # Per pixel, noisy irradiance does not survive 4:2:0 and quantization to 2 levels (measured:
+    # luma 99th percentile 4-8 levels here, 4-5 even through PyAV's own codec round trip); what must
+    # hold is that luma is kept and that there is no colour cast, which a wrong matrix or range
+    # (BT.601 against BT.709: (200, 100, 50) read as (209, 107, 46)) would leave on warm light.
+    luma = lambda a: a @ np.array([0.2126, 0.7152, 0.0722])
+    luma_err = np.abs(luma(received) - luma(sent))
+    assert np.median(luma_err) <= 1.0 and np.percentile(luma_err, 90) <= 6.0, np.percentile(luma_err, [50, 90])
+    bias = (received - sent).mean(axis=(0, 1))
+    assert np.abs(bias).max() <= 1.5, bias
+
+
+def test_a_still_camera_converges_then_the_stream_goes_quiet(page, server):
+    _connect(page, server, maxspp=32)
+    stats = _wait(page, lambda s: s["spp"] >= 32, what="convergence")
+    time.sleep(2.0)
+    assert _stats(page)["framesReceived"] == stats["framesReceived"]  # quiet
+    page.evaluate("""() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.2; window.srssis.setCamera(c); }""")
+    _wait(page, lambda s: s["framesReceived"] > stats["framesReceived"], what="the stream to resume")
+
+
+def test_four_clients_share_the_server_fairly(browser, server):
+    pages = [browser.new_page() for _ in range(4)]
+    try:
+        for p in pages:
+            _connect(p, server, rate=8)
+        for p in pages:
+            _wait(p, lambda s: s["framesMatched"] >= 1, what="a first frame")
+        ids = [p.evaluate("() => window.srssis.app.live.session") for p in pages]
+        sent = lambda: {s["id"]: s["frames"] for s in _sessions(server)}
+        start = sent()
+        t_end = time.monotonic() + 12
+        k = 0
+        while time.monotonic() < t_end:  # keep every camera moving, so every session keeps sampling
+            k += 1
+            for i, p in enumerate(pages):
+                p.evaluate("([i, k]) => { const c = window.srssis.getCamera(); c.matrixWorld[12] = 0.03 * Math.sin(k + i); window.srssis.setCamera(c); }", [i, k])
+            time.sleep(0.3)
+        end = sent()  # frames the server sent each session: hidden tabs decode lazily, the server is what is judged
+        counts = [end[i] - start[i] for i in ids]
+        assert min(counts) > 0, counts
+        fair = sum(counts) / len(counts)
+        assert all(abs(c - fair) <= 0.25 * fair + 1 for c in counts), counts
+    finally:
+        for p in pages:
+            p.close()
+
+
+def test_hostile_messages_are_answered_and_the_session_survives(page, server):
+    _connect(page, server, maxspp=16)
+    _wait(page, lambda s: s["framesMatched"] >= 1, what="a frame")
+    bad = ["not json", "[]", '{"type": "pose"}', '{"type": "pose", "seq": 1, "camera": {"fov": "wide"}}',
+           '{"type": "pose", "seq": 2, "camera": {"matrixWorld": [1,0,0,0,0,1,0,0,0,0,1,0,0,1,3,1], "fov": NaN, "aspect": 1, "near": 0.1, "far": 10}}',
+           '{"type": "options", "scale": 1e9}', '{"type": "teleport"}', "x" * 70000]
+    for text in bad:
+        page.evaluate("(t) => window.srssis.sendRaw(t)", text)
+    page.evaluate("() => { for (let i = 0; i < 2000; i++) window.srssis.sendRaw('flood') }")
+    errors = _wait(page, lambda s: s["errors"] >= 2, what="error replies")["errors"]
+    time.sleep(1.5)  # a flood is ignored as a whole, valid poses in it too: move after it
+    assert _stats(page)["errors"] < 40  # rate-limited, not one per message
+    # the session still samples a new pose
+    before = _stats(page)["framesReceived"]
+    page.evaluate("""() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.3; window.srssis.setCamera(c); }""")
+    _wait(page, lambda s: s["framesReceived"] > before, what="frames after the hostile messages")
+
+
+def test_a_vanished_client_is_released_and_can_reconnect(browser, server):
+    page = browser.new_page()
+    _connect(page, server)
+    _wait(page, lambda s: s["framesMatched"] >= 1, what="a frame")
+    session = page.evaluate("() => window.srssis.app.live.session")
+    assert session in [s["id"] for s in _sessions(server)]
+    page.close()  # no goodbye: the peer connection just goes away
+    deadline = time.monotonic() + 30
+    while session in [s["id"] for s in _sessions(server)]:
+        assert time.monotonic() < deadline, "session not released"
+        time.sleep(0.5)
+    again = browser.new_page()
+    try:
+        _connect(again, server)
+        _wait(again, lambda s: s["framesMatched"] >= 1, what="a frame after reconnecting")
+    finally:
+        again.close()
+
+
+@pytest.mark.parametrize(
+    "body,status",
+    [
+        ({"scene": "nowhere", "width": 64, "height": 64}, 404),
+        ({"scene": "cornell", "width": "wide", "height": 64}, 422),
+        ({"scene": "cornell", "width": 64, "height": 64, "codec": "mjpeg"}, 422),
+        ({"scene": "cornell", "width": 10**6, "height": 64}, 422),
+        ({"scene": "cornell", "width": 64, "height": 64, "scale": float("nan")}, 422),
+    ],
+)
+def test_bad_session_requests_are_refused(server, body, status):
+    code, answer = _post(server + "/api/session", body)
+    assert code == status and answer["detail"]
+
+
+def test_a_bad_answer_is_400_and_sessions_beyond_the_limit_503(server_of_two):
+    code, offer = _post(server_of_two + "/api/session", {"scene": "cornell", "width": 64, "height": 64})
+    assert code == 200 and offer["type"] == "offer" and "m=video" in offer["sdp"]
+    code, answer = _post(f"{server_of_two}/api/session/{offer['session']}/answer", {"sdp": "v=0\r\ngarbage", "type": "answer"})
+    assert code == 400 and answer["detail"]
+    codes = [_post(server_of_two + "/api/session", {"scene": "cornell", "width": 64, "height": 64})[0] for _ in range(3)]
+    assert codes[:2] == [200, 200] and codes[2] == 503
+    assert _post(server_of_two + "/api/session/nope/answer", {"sdp": "x", "type": "answer"})[0] == 404
+    with urllib.request.urlopen(server_of_two + "/api/health", timeout=10) as r:
+        assert r.status == 200  # and it keeps serving
