@@ -77,6 +77,12 @@ class App {
     this.decodePass = new DecodePass(shaders);
     this.gbufferPass = new SampleGBufferPass(shaders);
     this.srPass = new SuperResolutionPass(this.scene, shaders);
+    // the references average textures over each pixel: trilinear alone blurs or aliases more
+    const anisotropy = this.renderer.capabilities.getMaxAnisotropy();
+    this.scene.traverse((o) => o.isMesh && ['map', 'emissiveMap'].forEach((k) => {
+      const t = o.material.uniforms?.[k]?.value;
+      if (t && t.anisotropy !== anisotropy) { t.anisotropy = anisotropy; t.needsUpdate = true; }
+    }));
     this.presentPass = new PresentPass(shaders, this.constants.display);
     this.codePass = new CodeReadPass(shaders, this.constants.stream);
     this.pixelPass = new PixelStreamPass(shaders);

@@ -75,7 +75,10 @@ def measure(page, server, scene: str, pose: str, size: int, scales, ref_spp: int
     """Rows of {scene, pose, scale, method, psnr, psnr_corrected, ceiling} for SRSSIS (the shader
     with MSAA, and at pixel centres) and bilinear irradiance upsampling (pixel centres), all on
     the same sample and against the same reference."""
-    camera = load_gltf(registry.resolve(scene)).poses[pose].with_aspect(1.0)
+    data = load_gltf(registry.resolve(scene))
+    camera = data.poses[pose].with_aspect(1.0)
+    env = data.environment
+    background = env["radiance"] if env and env["type"] == "constant" else (0.0, 0.0, 0.0)  # as the client clears
     ref, noise = reference(scene, camera, size, size, ref_spp)
     rows = []
     for scale in scales:
@@ -83,7 +86,7 @@ def measure(page, server, scene: str, pose: str, size: int, scales, ref_spp: int
         sample = reference_sample(scene, camera, side, side, sample_spp, seed=SAMPLE_SEED)
         images = {"srssis": client_image(page, server, scene, camera, size, size, scale, [sample], msaa=1)}
         images["srssis (no MSAA)"] = redraw(page, msaa=False)
-        colour, _ = bilinear_irradiance(view_buffers(page), sample_frame(sample))
+        colour, _ = bilinear_irradiance(view_buffers(page), sample_frame(sample), background=background)
         images["bilinear irradiance"] = np.flipud(display(colour))
         for method, image in images.items():
             rows.append({"scene": scene, "pose": pose, "size": size, "scale": scale, "method": method,
