@@ -172,6 +172,19 @@ def test_a_vanished_client_is_released_and_can_reconnect(browser, server):
         again.close()
 
 
+def test_the_page_reconnects_after_its_session_drops(page, server):
+    _connect(page, server)
+    _wait(page, lambda s: s["framesMatched"] >= 1, what="a frame")
+    first = page.evaluate("() => window.srssis.app.live.session")
+    req = urllib.request.Request(f"{server}/api/session/{first}", method="DELETE")
+    assert urllib.request.urlopen(req, timeout=10).status == 204  # the server ends it (a restart, a fault)
+    deadline = time.monotonic() + 30
+    while page.evaluate("() => window.srssis.app.live && window.srssis.app.live.session") in (first, None):
+        assert time.monotonic() < deadline, "no reconnection"
+        time.sleep(0.3)
+    _wait(page, lambda s: s["framesMatched"] >= 1 and s["connection"] == "open", what="frames on the new session")
+
+
 @pytest.mark.parametrize(
     "body,status",
     [

@@ -120,12 +120,13 @@ class App {
     const [w, h] = this.size();
     this.samples.clear();
     this.pixelFrame = null;
+    Object.assign(this.stats, { framesReceived: 0, framesMatched: 0, framesDropped: 0, latencyMs: null, connection: 'connecting' });
     this.live = new LiveSampleSource({
       scene: this.options.scene, mode: this.options.mode, codec: this.options.codec, width: w, height: h,
       scale: this.options.scale, targetRate: this.options.targetRate, maxSpp: this.options.maxSpp,
       onFrame: (texture, lookup) => this.onLiveFrame(texture, lookup),
       onMessage: (m) => this.onLiveMessage(m),
-      onState: (state) => { this.stats.connection = state; },
+      onState: (state) => this.onLiveState(state),
     });
     await this.live.connect();
     this.stats.connection = 'open';
@@ -137,7 +138,19 @@ class App {
     return this.live.session;
   }
 
+  // A dropped session (not one we ended) is reopened after a moment, with the same options.
+  onLiveState(state) {
+    this.stats.connection = state;
+    if (['failed', 'disconnected', 'closed'].includes(state) && this.live && !this.live.ending) {
+      const dropped = this.live;
+      setTimeout(() => {
+        if (this.live === dropped) this.connect().catch((e) => this.setStatus(`live: ${e.message}`));
+      }, 2000);
+    }
+  }
+
   disconnect() {
+    if (this.live) this.live.ending = true;
     clearInterval(this.pinger);
     this.live?.close();
     this.live = null;

@@ -11,6 +11,13 @@ export function createUi(app) {
   gui.add(o, 'msaa').name('MSAA 4x').onChange(set('msaa'));
   gui.add(o, 'auto').name('sample on camera rest');
   gui.add({ sample: () => app.requestSample() }, 'sample').name('sample now');
+  const live = gui.addFolder('live session');
+  live.add(o, 'mode', ['srssis', 'pixel']).name('mode (pixel = baseline)');
+  live.add(o, 'codec', ['h264', 'vp8']);
+  live.add(o, 'targetRate', 0.5, 30, 0.5).name('target sample rate');
+  live.add(o, 'maxSpp', 1, 4096, 1).name('spp when resting');
+  live.add({ connect: () => app.connect().catch((e) => app.setStatus(`live: ${e.message}`)) }, 'connect').name('connect / apply');
+  live.add({ disconnect: () => app.disconnect() }, 'disconnect');
   const filter = gui.addFolder('filter (paper defaults)');
   filter.add(o, 'outer').name('outer filter').onChange(set('outer'));
   filter.add(o, 'interpolate').name('interpolation').onChange(set('interpolate'));
@@ -29,8 +36,11 @@ export function createUi(app) {
     update(stats) {
       if (!overlay) return;
       const age = stats.sampleAgeMs == null ? '–' : `${(stats.sampleAgeMs / 1000).toFixed(1)} s`;
+      const latency = stats.latencyMs == null ? '–' : `${Math.round(stats.latencyMs)} ms`;
       overlay.textContent = `${stats.width}×${stats.height}  frame ${stats.frameMs.toFixed(1)} ms  ` +
-        `sample age ${age}  samples ${stats.samplesReceived}  spp ${stats.spp}  server ${Math.round(stats.renderMs)} ms`;
+        `sample age ${age}  ${stats.sampleRate.toFixed(1)} samples/s  spp ${stats.spp}  render ${Math.round(stats.renderMs)} ms  ` +
+        `${Math.round(stats.kbps)} kbit/s  latency ${latency}  frames ${stats.framesReceived}/${stats.framesMatched}/${stats.framesDropped} ` +
+        `(received/matched/dropped)  ${stats.connection}`;
     },
   };
 }

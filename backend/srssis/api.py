@@ -221,6 +221,13 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: Rend
             await session.close()
             raise HTTPException(status_code=400, detail=f"unusable answer: {type(exc).__name__}: {exc}"[:300]) from None
 
+    @app.delete("/api/session/{session_id}", status_code=204)
+    async def close_session(session_id: str) -> None:
+        session = sessions.sessions.get(session_id)
+        if session is None:
+            raise HTTPException(status_code=404, detail=f"no session {session_id!r}")
+        await session.close()
+
     @app.get("/api/session/{session_id}/frames/{seq}")
     def sent_frame(session_id: str, seq: int) -> Response:
         """One of a session's last frames exactly as it went into the video encoder (PNG): what the
