@@ -184,6 +184,7 @@ class App {
     if (message.pose_t != null && message.pose_seq !== this.lastPoseSeqShown) this.stats.latencyMs = performance.now() - message.pose_t;
     this.lastPoseSeqShown = message.pose_seq;
     this.lastFrameMessage = message;
+    this.dirty = true;
     this.requestFrame();
   }
 
@@ -202,9 +203,18 @@ class App {
     const tick = () => {
       if (!this.live) { this.looping = false; return; }
       this.sendPose();
-      this.requestFrame().then(() => requestAnimationFrame(tick));
+      // redraw only while something changes: the camera, or the interpolation between samples
+      const moving = this.getCameraKey() !== this.drawnCameraKey;
+      const blending = this.options.interpolate && this.interpolationAlpha() < 1;
+      if (moving || blending || this.dirty) this.requestFrame().then(() => requestAnimationFrame(tick));
+      else requestAnimationFrame(tick);
     };
     requestAnimationFrame(tick);
+  }
+
+  getCameraKey() {
+    this.camera.updateMatrixWorld();
+    return this.camera.matrixWorld.elements.join(',') + this.camera.fov;
   }
 
   interpolationAlpha() {
@@ -312,6 +322,8 @@ class App {
       return;
     }
     this.srPass.setAlpha(this.interpolationAlpha());
+    this.drawnCameraKey = this.getCameraKey();
+    this.dirty = false;
     const [output, present, viewGain] = VIEWS[this.options.view] || VIEWS.final;
     const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
     this.srPass.setSamples(this.samples.older, this.samples.newer);

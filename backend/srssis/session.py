@@ -1,7 +1,7 @@
 """Live sessions: one WebRTC peer per client, poses up and frame metadata down the "control" data
 channel, sample frames down one video track. Each session's sampler renders the latest pose at a
-rate and spp that adapt to measured render time, refines a resting view, and goes quiet once it
-has converged."""
+rate and spp that adapt to measured render time, refines a resting view in steps of the same
+time budget, and goes quiet once it has converged."""
 
 from __future__ import annotations
 
@@ -103,6 +103,7 @@ class LiveSession:
         self.frames_sent = 0
         self.sent_images: dict[int, np.ndarray] = {}
         self.cost_ms_per_path = None  # measured render cost, for the adaptive spp
+        self.last_render_ms = 0.0
         self.started = self.last_heard = time.monotonic()
         self.errors = ErrorLimiter(protocol.PROTOCOL["limits"]["errors_per_second"])
         self.messages_this_second, self.second = 0, int(time.monotonic())
@@ -193,7 +194,9 @@ class LiveSession:
             self._wake.set()
 
     # --- sampling -----------------------------------------------------------------------------
-    def _moving_spp(self, pixels: int) -> int:
+    def _budget_spp(self, pixels: int) -> int:
+        """The spp one frame can afford at the target rate, from the measured cost. Moving or
+        resting, no render takes much longer: a new pose waits at most one frame's budget."""
         if self.cost_ms_per_path is None:
             return 4
         budget_ms = 1000.0 / self.options.target_rate
@@ -215,10 +218,13 @@ class LiveSession:
         if same_view and self.sample.spp >= self.options.max_spp:
             return None
         previous = self.sample if same_view else None
-        spp = min(previous.spp, self.options.max_spp - previous.spp) if previous else self._moving_spp(width * height)
+        spp = self._budget_spp(width * height)
+        if previous is not None:
+            spp = min(spp, self.options.max_spp - previous.spp)
         t0 = time.perf_counter()
         sample = await self.manager.service.run(lambda: self._render_job(camera, width, height, previous, spp))
         ms = 1000 * (time.perf_counter() - t0)
+        self.last_render_ms = ms
         cost = ms / (spp * width * height)
         self.cost_ms_per_path = cost if self.cost_ms_per_path is None else 0.5 * (self.cost_ms_per_path + cost)
         return sample
@@ -229,7 +235,8 @@ class LiveSession:
         else:
             image, mapping = encode_sample(sample)
             meta = sample_meta(sample, mapping, self.options.scene)
-        meta = {**meta, "mode": self.options.mode}
+        # render_ms: this frame's own render (a refined sample's meta would sum every pass)
+        meta = {**meta, "mode": self.options.mode, "render_ms": round(self.last_render_ms, 2), "total_render_ms": meta["render_ms"]}
         seq = self.frame_seq
         self.sent_images[seq] = image  # what went into the encoder, for checking what came out
         self.sent_images.pop(seq - SENT_IMAGES_KEPT, None)

@@ -27,14 +27,15 @@ def free_port() -> int:
 
 
 @contextmanager
-def serving(default_scene: str = "cornell"):
-    """The app on a free loopback port, for the duration of the block; yields its URL."""
+def serving(default_scene: str = "cornell", ice_hosts: tuple[str, ...] = ("127.0.0.1",)):
+    """The app on a free loopback port, for the duration of the block; yields its URL. Live
+    sessions offer the given host candidates (loopback by default)."""
     import uvicorn
 
     from ..api import create_app
 
     port = free_port()
-    server = uvicorn.Server(uvicorn.Config(create_app(default_scene), host="127.0.0.1", port=port, log_level="warning"))
+    server = uvicorn.Server(uvicorn.Config(create_app(default_scene, ice_hosts=list(ice_hosts)), host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     deadline = time.monotonic() + 60
