@@ -172,6 +172,54 @@ def test_a_vanished_client_is_released_and_can_reconnect(browser, server):
         again.close()
 
 
+def test_pixel_streaming_mode_shows_the_streamed_radiance(page, server):
+    """The paper's baseline: full-resolution tone-mapped radiance as video, shown as it is."""
+    _connect(page, server, mode="pixel", maxspp=16)
+    _wait(page, lambda s: s["spp"] >= 16, what="a converged pixel frame")
+    session = page.evaluate("() => window.srssis.app.live.session")
+    seq = page.evaluate("() => window.srssis.app.lastFrameMessage.seq")
+    meta = page.evaluate("() => window.srssis.app.lastFrameMessage.meta")
+    assert (meta["width"], meta["height"], meta["mode"]) == (W, H, "pixel")  # native resolution
+    page.evaluate("() => window.srssis.renderFrame()")
+    from srssis.bench.client import read_pixels
+
+    shown = read_pixels(page)[..., :3].astype(float)
+    with urllib.request.urlopen(f"{server}/api/session/{session}/frames/{seq}", timeout=10) as r:
+        sent = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB")).astype(float)
+    assert np.median(np.abs(shown - sent)) <= 2 and np.abs(shown - sent).mean() < 4
+
+
+def test_a_frame_without_its_metadata_is_dropped_not_mismatched(page, server):
+    """Lose every third frame's metadata on the way in: those frames must be counted as dropped and
+    never shown, and every frame shown must be the one its metadata describes (its code says so)."""
+    _connect(page, server, maxspp=512, rate=8)
+    page.evaluate("""() => {
+        const live = window.srssis.app.live, original = live.onChannelMessage.bind(live);
+        window.lost = []; window.shown = [];
+        live.onChannelMessage = (text) => {
+            const m = JSON.parse(text);
+            if (m.type === 'frame' && m.seq % 3 === 2) { window.lost.push(m.seq); return; }
+            original(text);
+        };
+        const onFrame = live.onFrame;
+        live.onFrame = (texture, lookup) => onFrame(texture, (seq) => {
+            const message = lookup(seq);
+            if (message) window.shown.push([seq, message.seq]);
+            return message;
+        });
+    }""")
+    _wait(page, lambda s: s["framesDropped"] >= 2, timeout=90, what="frames without metadata")
+    lost, shown = page.evaluate("() => [window.lost, window.shown]")
+    assert shown and all(code == seq for code, seq in shown)  # the pixels' own code names the metadata used
+    assert not {seq for _, seq in shown} & set(lost)
+
+
+def test_vp8_sessions_work_too(page, server):
+    _connect(page, server, codec="vp8", maxspp=16)
+    _wait(page, lambda s: s["framesMatched"] >= 2, what="VP8 frames")
+    assert _stats(page)["framesDropped"] == 0
+
+
 def test_the_page_reconnects_after_its_session_drops(page, server):
     _connect(page, server)
     _wait(page, lambda s: s["framesMatched"] >= 1, what="a frame")

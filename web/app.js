@@ -92,7 +92,7 @@ class App {
     this.source = new StillSampleSource(this.options.scene);
     this.reference = null;
     this.stats = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, width: 0, height: 0,
-      sampleRate: 0, kbps: 0, latencyMs: null, framesReceived: 0, framesMatched: 0, framesDropped: 0, errors: 0, connection: 'none' };
+      sampleRate: 0, kbps: 0, latencyMs: null, framesReceived: 0, framesMatched: 0, framesDropped: 0, framesSkipped: 0, errors: 0, connection: 'none' };
     this.resize();
     this.setCamera(loaded.poses.default || Object.values(loaded.poses)[0] || this.fallbackPose());
     this.controls = new OrbitControls(this.camera, this.canvas);
@@ -120,7 +120,7 @@ class App {
     const [w, h] = this.size();
     this.samples.clear();
     this.pixelFrame = null;
-    Object.assign(this.stats, { framesReceived: 0, framesMatched: 0, framesDropped: 0, latencyMs: null, connection: 'connecting' });
+    Object.assign(this.stats, { framesReceived: 0, framesMatched: 0, framesDropped: 0, framesSkipped: 0, latencyMs: null, connection: 'connecting' });
     this.live = new LiveSampleSource({
       scene: this.options.scene, mode: this.options.mode, codec: this.options.codec, width: w, height: h,
       scale: this.options.scale, targetRate: this.options.targetRate, maxSpp: this.options.maxSpp,
@@ -166,7 +166,7 @@ class App {
     const seq = this.codePass.read(this.renderer, texture);
     const message = lookup(seq);
     const c = this.live.counts; // distinct frames: a callback that saw a frame again is not another
-    Object.assign(this.stats, { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped });
+    Object.assign(this.stats, { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped, framesSkipped: c.skipped });
     if (!message) return;
     const meta = message.meta;
     if (this.options.mode === 'pixel') {

@@ -18,7 +18,8 @@ export class LiveSampleSource {
   constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, onFrame, onMessage, onState }) {
     Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, onFrame, onMessage, onState });
     this.metas = new Map(); // seq -> frame message, until its video frame is shown
-    this.counts = { received: 0, matched: 0, dropped: 0, duplicates: 0 };
+    this.counts = { received: 0, matched: 0, dropped: 0, duplicates: 0, skipped: 0 };
+    this.lastApplied = null; // a gap in applied seqs: frames the video never presented (a busy page)
     this.applied = new Set(); // recent seqs: a callback that sees an applied frame again is no loss
     this.pending = null; // a frame whose metadata has not arrived yet
     this.texture = null;
@@ -124,6 +125,8 @@ export class LiveSampleSource {
       }
       this.pending = null;
       this.metas.delete(seq);
+      if (this.lastApplied !== null) this.counts.skipped += Math.max(0, ((seq - this.lastApplied + 65536) % 65536) - 1);
+      this.lastApplied = seq;
       this.applied.add(seq);
       if (this.applied.size > 64) this.applied.delete(this.applied.values().next().value);
       this.counts.matched += 1;
