@@ -109,6 +109,7 @@ class LiveSession:
         self.messages_this_second, self.second = 0, int(time.monotonic())
         self._wake = asyncio.Event()
         self._task: asyncio.Task | None = None
+        self._watchdog: asyncio.Task | None = None
         self.closed = False
 
     # --- signalling ---------------------------------------------------------------------------
@@ -279,7 +280,7 @@ class LiveSession:
         if self.closed:
             return
         self.closed = True
-        for task in (self._task, getattr(self, "_watchdog", None)):
+        for task in (self._task, self._watchdog):
             if task is not None and task is not asyncio.current_task():
                 task.cancel()
         self.sample = None
