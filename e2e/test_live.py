@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 from srssis import codec
-from srssis.bench.client import read_sample_buffers
+from srssis.bench.client import floats, read_pixels
 from srssis.camera import Camera
 from srssis.gltf import load_gltf
 from srssis.scenes import registry
@@ -78,12 +78,12 @@ def test_frames_arrive_matched_and_follow_the_camera(page, server):
 def test_decoded_irradiance_equals_what_the_server_sent(page, server):
     """The H.264 colour test: the bytes that went into the server's encoder against what the client
     decoded from the video, read back through the same decode path."""
-    _connect(page, server)
-    _wait(page, lambda s: s["framesMatched"] >= 3, what="frames")
-    irr, _, meta = read_sample_buffers(page, "newer")
-    seq = page.evaluate("() => window.srssis.app.lastFrameMessage.seq")
-    session = page.evaluate("() => window.srssis.app.live.session")
-    with urllib.request.urlopen(f"{server}/api/session/{session}/frames/{seq}", timeout=10) as r:
+    _connect(page, server, maxspp=128)
+    _wait(page, lambda s: s["spp"] >= 64, what="a well-sampled frame")  # less Monte Carlo noise for 4:2:0 to smear
+    # one task in the page: the newest sample and the message it came with, from the same frame
+    got = page.evaluate("() => ({b: window.srssis.readSampleBuffers('newer'), seq: window.srssis.app.lastFrameMessage.seq, id: window.srssis.app.live.session})")
+    irr, meta = floats(got["b"]["irradiance"], got["b"]["width"], got["b"]["height"]), got["b"]["meta"]
+    with urllib.request.urlopen(f"{server}/api/session/{got['id']}/frames/{got['seq']}", timeout=10) as r:
         sent = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB")).astype(float)
     mapping = codec.Mapping(imax=meta["imax"], a=meta["a"], b=meta["b"])
     received = codec.encode_continuous(np.flipud(irr[..., :3]), mapping)  # back to bytes, rows down
@@ -181,8 +181,6 @@ def test_pixel_streaming_mode_shows_the_streamed_radiance(page, server):
     meta = page.evaluate("() => window.srssis.app.lastFrameMessage.meta")
     assert (meta["width"], meta["height"], meta["mode"]) == (W, H, "pixel")  # native resolution
     page.evaluate("() => window.srssis.renderFrame()")
-    from srssis.bench.client import read_pixels
-
     shown = read_pixels(page)[..., :3].astype(float)
     with urllib.request.urlopen(f"{server}/api/session/{session}/frames/{seq}", timeout=10) as r:
         sent = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB")).astype(float)
