@@ -110,6 +110,7 @@ class LiveSession:
         self._wake = asyncio.Event()
         self._task: asyncio.Task | None = None
         self._watchdog: asyncio.Task | None = None
+        self.keyframe_requested = False
         self.closed = False
 
     # --- signalling ---------------------------------------------------------------------------
@@ -123,9 +124,24 @@ class LiveSession:
         mime = {"h264": "video/H264", "vp8": "video/VP8"}[self.options.codec]
         codecs = [c for c in RTCRtpSender.getCapabilities("video").codecs if c.mimeType == mime]
         transceiver.setCodecPreferences(codecs)
+        self._on_keyframe_request(transceiver.sender)
         await self.pc.setLocalDescription(await self.pc.createOffer())
         asyncio.get_running_loop().call_later(CONNECT_TIMEOUT_S, self._close_if_unconnected)
         return self.pc.localDescription.sdp
+
+    def _on_keyframe_request(self, sender) -> None:
+        """Passed-through packets skip aiortc's encoder, so its answer to a PLI/FIR (make the next
+        frame a keyframe) must be ours: the next frame, or the last again if the view is at rest."""
+        original = getattr(sender, "_send_keyframe", None)
+        if original is None:
+            return
+
+        def requested() -> None:
+            original()
+            self.keyframe_requested = True
+            self._wake.set()
+
+        sender._send_keyframe = requested
 
     async def accept(self, answer_sdp: str) -> None:
         await self.pc.setRemoteDescription(RTCSessionDescription(sdp=answer_sdp, type="answer"))
@@ -258,7 +274,12 @@ class LiveSession:
                 if self.pose is None or self.channel is None:
                     continue
                 pose = self.pose
+                if self.keyframe_requested:
+                    self.keyframe_requested = False
+                    self.encoder.force_keyframe()
                 sample = await self._next_sample()
+                if sample is None and self.encoder.keyframe_due and self.sample is not None:
+                    sample = self.sample  # at rest, but the client needs a decodable frame: the last, as a keyframe
                 if sample is None or self.closed:
                     continue  # converged: quiet until the pose or the options change
                 self.sample = sample

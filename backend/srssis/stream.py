@@ -124,3 +124,8 @@ class FrameEncoder:
 
     def force_keyframe(self) -> None:
         self._frames = 0
+
+    @property
+    def keyframe_due(self) -> bool:
+        """The next frame will be a keyframe (forced, or the first of a stream)."""
+        return self._frames == 0
