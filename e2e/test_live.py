@@ -212,6 +212,34 @@ def test_a_frame_without_its_metadata_is_dropped_not_mismatched(page, server):
     assert not {seq for _, seq in shown} & set(lost)
 
 
+def test_the_client_ignores_messages_outside_the_protocol(page, server):
+    _connect(page, server, maxspp=16)
+    _wait(page, lambda s: s["spp"] >= 16, what="a resting, converged view")
+    before = page.evaluate("() => window.srssis.app.samples.newer.meta")
+    for text in ["nonsense", '{"type": "frame", "seq": 999}', '{"type": "teleport"}', '{"type": "frame", "meta": {}}']:
+        page.evaluate("(t) => window.srssis.app.live.onChannelMessage(t)", text)
+    assert page.evaluate("() => window.srssis.app.live.invalid") == 4
+    assert page.evaluate("() => window.srssis.app.samples.newer.meta") == before
+
+
+def test_server_shutdown_closes_every_peer(browser, tmp_path):
+    from conftest import running_server
+
+    pages = [browser.new_page() for _ in range(2)]
+    try:
+        with running_server(tmp_path / "serve.log") as url:
+            for p in pages:
+                _connect(p, url, maxspp=16)
+                _wait(p, lambda s: s["framesMatched"] >= 1, what="a frame")
+        # the server is gone: each page hears its peer close (and then tries to reconnect)
+        for p in pages:
+            _wait(p, lambda s: s["connection"] in ("closed", "failed", "disconnected", "connecting"), timeout=30, what="the peer to close")
+        assert "closed" in (tmp_path / "serve.log").read_text()
+    finally:
+        for p in pages:
+            p.close()
+
+
 def test_vp8_sessions_work_too(page, server):
     _connect(page, server, codec="vp8", maxspp=16)
     _wait(page, lambda s: s["framesMatched"] >= 2, what="VP8 frames")

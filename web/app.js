@@ -123,7 +123,7 @@ class App {
     Object.assign(this.stats, { framesReceived: 0, framesMatched: 0, framesDropped: 0, framesSkipped: 0, latencyMs: null, connection: 'connecting' });
     this.live = new LiveSampleSource({
       scene: this.options.scene, mode: this.options.mode, codec: this.options.codec, width: w, height: h,
-      scale: this.options.scale, targetRate: this.options.targetRate, maxSpp: this.options.maxSpp,
+      scale: this.options.scale, targetRate: this.options.targetRate, maxSpp: this.options.maxSpp, protocol: this.protocol,
       onFrame: (texture, lookup) => this.onLiveFrame(texture, lookup),
       onMessage: (m) => this.onLiveMessage(m),
       onState: (state) => this.onLiveState(state),

@@ -15,8 +15,10 @@ function waitForIce(pc) {
 
 export class LiveSampleSource {
   // handlers: onFrame(texture, message, seq) for a matched frame; onMessage(message) for the others
-  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, onFrame, onMessage, onState }) {
-    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, onFrame, onMessage, onState });
+  // protocol: shared/protocol.json, whose "down" messages' required fields are checked on arrival
+  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, protocol, onFrame, onMessage, onState }) {
+    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, protocol, onFrame, onMessage, onState });
+    this.invalid = 0;
     this.metas = new Map(); // seq -> frame message, until its video frame is shown
     this.counts = { received: 0, matched: 0, dropped: 0, duplicates: 0, skipped: 0 };
     this.lastApplied = null; // a gap in applied seqs: frames the video never presented (a busy page)
@@ -83,6 +85,11 @@ export class LiveSampleSource {
     try {
       message = JSON.parse(text);
     } catch {
+      message = null;
+    }
+    const spec = message && this.protocol?.down?.[message.type];
+    if (!spec || !spec.required.every((k) => k in message)) {
+      this.invalid += 1; // not a message of the protocol: ignored
       return;
     }
     if (message.type === 'frame' && Number.isInteger(message.seq) && message.meta) {
