@@ -75,6 +75,16 @@ def test_frames_arrive_matched_and_follow_the_camera(page, server):
     assert stats["kbps"] > 0 and stats["spp"] >= 1
 
 
+@pytest.mark.parametrize("codec,tolerance", [("h264", 2), ("vp8", 3)])
+def test_flat_colours_come_back_exact(page, server, codec, tolerance):
+    """The colour test proper: flat patches of known sRGB bytes in every frame ((200, 100, 50) among
+    them, which BT.601 against BT.709 reads as (209, 107, 46)), read back by the client from the
+    very texture it decodes irradiance from."""
+    _connect(page, server, codec=codec, maxspp=32)
+    stats = _wait(page, lambda s: s["framesMatched"] >= 2 and s["colourError"] is not None, what="frames")
+    assert stats["colourError"] <= tolerance, stats["colourError"]
+
+
 def test_decoded_irradiance_equals_what_the_server_sent(page, server):
     """The H.264 colour test: the bytes that went into the server's encoder against what the client
     decoded from the video, read back through the same decode path."""

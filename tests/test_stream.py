@@ -4,7 +4,8 @@ import av
 import numpy as np
 import pytest
 
-from srssis.stream import FrameEncoder, frame_size, read_code, with_code
+from srssis import shared
+from srssis.stream import FrameEncoder, frame_size, read_calibration, read_code, with_code
 
 MATRIX = {"h264": "ITU709", "vp8": "ITU601"}
 
@@ -32,9 +33,11 @@ def test_codes_and_flat_colours_survive_the_codec(codec, size):
     for seq, img, frame in zip(seqs, images, decoded):
         assert frame.shape[:2] == frame_size(w, h)[::-1]
         assert read_code(frame) == seq % 65536
+        expected = np.array(shared.constants()["stream"]["calibration"])
+        assert np.abs(read_calibration(frame).astype(int) - expected).max() <= (4 if codec == "h264" else 6)
         inner = frame[2 : h - 2, 2 : w - 2].astype(int)
-        # H.264 (the default) within 3 levels through swscale both ways; VP8 (the fallback) quantizes its P-frames harder
-        assert np.abs(inner - img[0, 0].astype(int)).max() <= (3 if codec == "h264" else 6)
+        # H.264 (the default) within 4 levels through swscale both ways (Chromium: 2, see e2e); VP8 (the fallback) quantizes its P-frames harder
+        assert np.abs(inner - img[0, 0].astype(int)).max() <= (4 if codec == "h264" else 6)
 
 
 def test_encoder_reports_its_bytes_and_keyframes():

@@ -92,7 +92,7 @@ class App {
     this.source = new StillSampleSource(this.options.scene);
     this.reference = null;
     this.stats = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, width: 0, height: 0,
-      sampleRate: 0, kbps: 0, latencyMs: null, framesReceived: 0, framesMatched: 0, framesDropped: 0, framesSkipped: 0, errors: 0, connection: 'none' };
+      sampleRate: 0, kbps: 0, latencyMs: null, framesReceived: 0, framesMatched: 0, framesDropped: 0, framesSkipped: 0, colourError: null, errors: 0, connection: 'none' };
     this.resize();
     this.setCamera(loaded.poses.default || Object.values(loaded.poses)[0] || this.fallbackPose());
     this.controls = new OrbitControls(this.camera, this.canvas);
@@ -164,6 +164,7 @@ class App {
 
   onLiveFrame(texture, lookup) {
     const seq = this.codePass.read(this.renderer, texture);
+    this.stats.colourError = this.codePass.colourError;
     const message = lookup(seq);
     const c = this.live.counts; // distinct frames: a callback that saw a frame again is not another
     Object.assign(this.stats, { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped, framesSkipped: c.skipped });

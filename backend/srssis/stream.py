@@ -24,29 +24,40 @@ def _cfg() -> dict:
 
 
 def frame_size(width: int, height: int) -> tuple[int, int]:
-    """The video frame's size for a width×height image: even, at least min_width wide, plus the strip."""
+    """The video frame's size for a width×height image: even, at least min_width wide, plus the
+    code strip and the calibration patches under it."""
     cfg = _cfg()
     w = max(width, cfg["min_width"])
     w += w % 2
-    h = height + height % 2 + cfg["code_rows"]
+    h = height + height % 2 + cfg["code_rows"] + cfg["calibration_rows"]
     return w, h
 
 
+def _columns(width: int, cells: int) -> np.ndarray:
+    return np.linspace(0, width, cells + 1).round().astype(int)
+
+
 def with_code(rgb: np.ndarray, seq: int) -> np.ndarray:
-    """The image at the top-left (padded by edge replication), the code strip in the last rows:
-    bit i (most significant first) of seq mod 2^bits as a black or white cell across the width."""
+    """The image at the top-left (padded by edge replication); under it the code strip, bit i
+    (most significant first) of seq mod 2^bits as a black or white cell across the width; and in
+    the last rows the flat calibration patches."""
     cfg = _cfg()
     h, w = rgb.shape[:2]
     fw, fh = frame_size(w, h)
-    out = np.pad(rgb, ((0, fh - cfg["code_rows"] - h), (0, fw - w), (0, 0)), mode="edge")
-    out = np.concatenate([out, np.zeros((cfg["code_rows"], fw, 3), np.uint8)], axis=0)
+    code_rows, cal_rows = cfg["code_rows"], cfg["calibration_rows"]
+    image = np.pad(rgb, ((0, fh - code_rows - cal_rows - h), (0, fw - w), (0, 0)), mode="edge")
+    strip = np.zeros((code_rows, fw, 3), np.uint8)
     bits = cfg["code_bits"]
     value = seq % (1 << bits)
-    edges = np.linspace(0, fw, bits + 1).round().astype(int)
+    edges = _columns(fw, bits)
     for i in range(bits):
         if (value >> (bits - 1 - i)) & 1:
-            out[-cfg["code_rows"]:, edges[i] : edges[i + 1]] = 255
-    return out
+            strip[:, edges[i] : edges[i + 1]] = 255
+    patches = np.zeros((cal_rows, fw, 3), np.uint8)
+    edges = _columns(fw, len(cfg["calibration"]))
+    for i, colour in enumerate(cfg["calibration"]):
+        patches[:, edges[i] : edges[i + 1]] = colour
+    return np.concatenate([image, strip, patches], axis=0)
 
 
 def read_code(frame_rgb: np.ndarray) -> int:
@@ -54,12 +65,21 @@ def read_code(frame_rgb: np.ndarray) -> int:
     cfg = _cfg()
     fh, fw = frame_rgb.shape[:2]
     bits = cfg["code_bits"]
-    y = fh - cfg["code_rows"] // 2
+    y = fh - cfg["calibration_rows"] - cfg["code_rows"] // 2
     value = 0
     for i in range(bits):
         x = int((i + 0.5) * fw / bits)
         value = (value << 1) | int(frame_rgb[y, x].astype(int).mean() > 127)
     return value
+
+
+def read_calibration(frame_rgb: np.ndarray) -> np.ndarray:
+    """The calibration patches' centres as decoded (NumPy twin of the client's read)."""
+    cfg = _cfg()
+    fh, fw = frame_rgb.shape[:2]
+    n = len(cfg["calibration"])
+    y = fh - cfg["calibration_rows"] // 2
+    return np.array([frame_rgb[y, int((i + 0.5) * fw / n)] for i in range(n)])
 
 
 @dataclass

@@ -6,17 +6,23 @@ import { FullScreenQuad } from 'three/addons/postprocessing/Pass.js';
 export class CodeReadPass {
   constructor(shaders, stream) {
     this.bits = stream.code_bits;
+    this.calibration = stream.calibration;
+    this.width = this.bits + this.calibration.length;
     this.material = new THREE.RawShaderMaterial({
       glslVersion: THREE.GLSL3,
       vertexShader: shaders['fullscreen.vert.glsl'],
       fragmentShader: shaders['code.frag.glsl'],
-      uniforms: { frame: { value: null }, codeRows: { value: stream.code_rows }, codeBits: { value: stream.code_bits } },
+      uniforms: {
+        frame: { value: null }, codeRows: { value: stream.code_rows }, codeBits: { value: stream.code_bits },
+        calibrationRows: { value: stream.calibration_rows }, calibrationPatches: { value: stream.calibration.length },
+      },
       depthTest: false,
       depthWrite: false,
     });
     this.quad = new FullScreenQuad(this.material);
-    this.target = new THREE.WebGLRenderTarget(this.bits, 1, { depthBuffer: false });
-    this.pixels = new Uint8Array(this.bits * 4);
+    this.target = new THREE.WebGLRenderTarget(this.width, 1, { depthBuffer: false });
+    this.pixels = new Uint8Array(this.width * 4);
+    this.colourError = null; // the largest byte error on the calibration patches of the last frame read
   }
 
   setSize() {}
@@ -26,9 +32,13 @@ export class CodeReadPass {
     renderer.setRenderTarget(this.target);
     this.quad.render(renderer);
     renderer.setRenderTarget(null);
-    renderer.readRenderTargetPixels(this.target, 0, 0, this.bits, 1, this.pixels);
+    renderer.readRenderTargetPixels(this.target, 0, 0, this.width, 1, this.pixels);
     let value = 0;
     for (let i = 0; i < this.bits; i++) value = value * 2 + (this.pixels[4 * i] > 127 ? 1 : 0);
+    this.colourError = 0;
+    this.calibration.forEach((colour, j) => colour.forEach((c, k) => {
+      this.colourError = Math.max(this.colourError, Math.abs(this.pixels[4 * (this.bits + j) + k] - c));
+    }));
     return value;
   }
 
