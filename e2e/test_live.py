@@ -82,6 +82,7 @@ def test_flat_colours_come_back_exact(page, server, codec, tolerance):
     very texture it decodes irradiance from."""
     _connect(page, server, codec=codec, maxspp=32)
     stats = _wait(page, lambda s: s["framesMatched"] >= 2 and s["colourError"] is not None, what="frames")
+    print(f"{codec}: calibration colour error {stats['colourError']} levels")
     assert stats["colourError"] <= tolerance, stats["colourError"]
 
 
