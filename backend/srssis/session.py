@@ -111,6 +111,7 @@ class LiveSession:
         self._task: asyncio.Task | None = None
         self._watchdog: asyncio.Task | None = None
         self.keyframe_requested = False
+        self.heard = False  # any message yet: the silence watchdog starts with the first
         self.closed = False
 
     # --- signalling ---------------------------------------------------------------------------
@@ -149,11 +150,12 @@ class LiveSession:
         self._watchdog = asyncio.create_task(self._watch())
 
     async def _watch(self) -> None:
-        """A client that vanished without closing (a killed tab) falls silent: release it."""
+        """A client that vanished without closing (a killed tab) falls silent: release it. Until
+        its first message the connect timeout applies instead (ICE, DTLS and SCTP take a while)."""
         timeout = protocol.PROTOCOL["limits"]["silence_timeout_s"]
         while not self.closed:
             await asyncio.sleep(1.0)
-            if time.monotonic() - self.last_heard > timeout:
+            if self.heard and time.monotonic() - self.last_heard > timeout:
                 log.info("session %s silent for %.0f s: closing", self.id, timeout)
                 await self.close()
 
@@ -171,7 +173,7 @@ class LiveSession:
         asyncio.ensure_future(self._on_state_async())
 
     def _close_if_unconnected(self) -> None:
-        if not self.closed and self.pc.connectionState != "connected":
+        if not self.closed and (self.pc.connectionState != "connected" or not self.heard):
             asyncio.ensure_future(self.close())
 
     # --- messages -----------------------------------------------------------------------------
@@ -192,6 +194,7 @@ class LiveSession:
 
     def _on_message(self, raw) -> None:
         self.last_heard = time.monotonic()
+        self.heard = True
         if self._flooding():
             return self._reject("too many messages: ignored")
         try:
