@@ -1,0 +1,33 @@
+"""A scene's bench camera path (glTF extras, see srssis.scenes.gltf_builder.set_camera_path) as
+camera states at a display frame rate."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..camera import Camera
+from ..gltf import Scene
+
+
+def _blend_rotation(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
+    """Rotation between a and b: the nearest rotation to their linear blend (SVD), which for the
+    small steps between keyframes is indistinguishable from a slerp."""
+    u, _, vt = np.linalg.svd((1 - t) * a + t * b)
+    r = u @ vt
+    return r if np.linalg.det(r) > 0 else u @ np.diag([1, 1, -1]) @ vt
+
+
+def path_cameras(scene: Scene, name: str = "bench", fps: float = 30.0) -> list[Camera]:
+    spec = scene.camera_paths[name]
+    keys = [Camera(**k) for k in spec["keyframes"]]
+    steps = max(1, int(round(spec.get("seconds_per_segment", 1.0) * fps)))
+    cams = []
+    for a, b in zip(keys, keys[1:]):
+        for i in range(steps):
+            t = i / steps
+            m = np.eye(4)
+            m[:3, :3] = _blend_rotation(a.matrix[:3, :3], b.matrix[:3, :3], t)
+            m[:3, 3] = (1 - t) * a.position + t * b.position
+            cams.append(a.model_copy(update={"matrixWorld": m.T.ravel().tolist(), "fov": (1 - t) * a.fov + t * b.fov}))
+    cams.append(keys[-1])
+    return cams

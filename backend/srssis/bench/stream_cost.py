@@ -1,0 +1,51 @@
+"""Bandwidth (the paper's Table 4) and server cost (Table 5): the irradiance stream at each
+magnification against the native-resolution radiance stream, through the same encoder and
+settings, over a scene's camera path; and the milliseconds each sample frame took to render."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..display import to_display
+from ..sample_io import encode_sample
+from ..sampler import Sampler
+from ..stream import FrameEncoder, with_code
+
+
+def _stream(images: list[np.ndarray], fps: float, codec: str) -> float:
+    """Bytes per second of these frames encoded as one stream at fps."""
+    encoder = FrameEncoder(codec, frame_rate=fps)
+    for k, image in enumerate(images):
+        encoder.encode(with_code(image, k), pts=int(k * 90_000 / fps))
+    return encoder.bytes_out / (len(images) / fps)
+
+
+def measure(sampler: Sampler, cameras, width: int, height: int, scales, spp: int, fps: float = 30.0,
+            interpolated: int = 3, codec: str = "h264", progress=None) -> tuple[list[dict], list[dict]]:
+    """(bandwidth rows, server rows). With interpolation the client shows `interpolated` frames
+    between samples, so one display frame in interpolated + 1 is sampled."""
+    bandwidth, server = [], []
+    every = interpolated + 1
+    native = [sampler.render(c, width, height, spp, seed=k) for k, c in enumerate(cameras)]
+    native_ms = float(np.median([s.render_ms for s in native]))
+    native_bps = _stream([to_display(s.radiance) for s in native], fps, codec)
+    bandwidth.append({"method": "pixel streaming (native radiance)", "scale": 1, "interpolation": False,
+                      "bytes_per_s": native_bps, "ratio_to_native": 1.0})
+    server.append({"method": "native radiance", "scale": 1, "width": width, "height": height, "spp": spp,
+                   "ms_per_frame": native_ms, "ratio_to_native": 1.0})
+    for scale in scales:
+        w, h = max(1, math.ceil(width / scale)), max(1, math.ceil(height / scale))
+        samples = [sampler.render(c.with_aspect(w / h), w, h, spp, seed=k) for k, c in enumerate(cameras)]
+        encoded = [encode_sample(s)[0] for s in samples]
+        for interp, frames, rate in ((False, encoded, fps), (True, encoded[::every], fps / every)):
+            bps = _stream(frames, rate, codec)
+            bandwidth.append({"method": "srssis irradiance", "scale": scale, "interpolation": interp,
+                              "bytes_per_s": bps, "ratio_to_native": bps / native_bps})
+        ms = float(np.median([s.render_ms for s in samples]))
+        server.append({"method": "srssis sample", "scale": scale, "width": w, "height": h, "spp": spp,
+                       "ms_per_frame": ms, "ratio_to_native": ms / native_ms})
+        if progress:
+            progress(scale)
+    return bandwidth, server
