@@ -11,7 +11,9 @@ from . import shared
 def tonemap(radiance: np.ndarray) -> np.ndarray:
     """Linear radiance → display-referred linear [0, 1] (Narkowicz's ACES fit)."""
     cfg = shared.constants()["display"]
-    x = np.maximum(np.asarray(radiance, np.float64) * cfg["exposure"], 0)
+    # a firefly of inf is as bright as can be shown, NaN shows black: never garbage bytes
+    x = np.nan_to_num(np.asarray(radiance, np.float64) * cfg["exposure"], nan=0.0, posinf=1e30, neginf=0.0)
+    x = np.maximum(x, 0)
     return np.clip(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
 
 
