@@ -16,6 +16,8 @@ import { createUi } from './ui.js';
 const SHADERS = ['fullscreen.vert.glsl', 'decode.frag.glsl', 'sample_gbuffer.vert.glsl', 'sample_gbuffer.frag.glsl',
   'superres.vert.glsl', 'superres.frag.glsl', 'present.frag.glsl', 'code.frag.glsl', 'blit.frag.glsl'];
 
+const FIRST_FRAME_TIMEOUT_MS = 15000;
+
 // view name -> [forward-pass output, present mode, exposure gain]
 const VIEWS = {
   final: [OUTPUT.colour, VIEW.final, 1],
@@ -128,8 +130,14 @@ class App {
       onMessage: (m) => this.onLiveMessage(m),
       onState: (state) => this.onLiveState(state),
     });
-    await this.live.connect();
+    const live = this.live;
+    await live.connect();
     this.stats.connection = 'open';
+    // A session that connects but never delivers a frame (seen rarely here, under load) is
+    // treated as dropped: start a new one rather than wait on it forever.
+    setTimeout(() => {
+      if (this.live === live && live.counts.received === 0) this.connect().catch((e) => this.setStatus(`live: ${e.message}`));
+    }, FIRST_FRAME_TIMEOUT_MS);
     this.lastPose = null;
     this.sendPose();
     this.loop();
