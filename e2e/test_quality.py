@@ -1,36 +1,46 @@
 """Quality of the real client against converged Mitsuba references (cached on disk, see
-srssis.references): the shader in headless Chromium, real samples, the shared display transform."""
+srssis.references): the shader in headless Chromium, samples through the real H.264 codec, the
+shared display transform."""
 
-from srssis.bench.quality import SAMPLE_SEED, client_image, display, measure, redraw
+from srssis.bench import outer, quality
 from srssis.gltf import load_gltf
 from srssis.metrics import psnr
-from srssis.references import reference_radiance, reference_sample
+from srssis.sampler import Sampler
 from srssis.scenes import registry
 
 
+def _view(scene: str, size: int, camera=None) -> quality.View:
+    path = registry.builtin_path(scene)
+    return quality.View(scene, path, "default", camera or load_gltf(path).poses["default"], size, size)
+
+
 def test_cornell_x2_against_a_converged_reference(page, server):
-    rows = {r["method"]: r for r in measure(page, server, "cornell", "default", 400, [2], ref_spp=1024, sample_spp=1024)}
-    ours, centre, bilinear = (rows[m]["psnr"] for m in ("srssis", "srssis (no MSAA)", "bilinear irradiance"))
-    ceiling = rows["srssis"]["ceiling"]
-    print(f"cornell x2: SRSSIS {ours:.2f} dB (MSAA), {centre:.2f} dB (centre), bilinear {bilinear:.2f} dB, ceiling {ceiling:.2f} dB")
+    view = _view("cornell", 400)
+    sampler = Sampler(view.path)
+    quality.open_view(page, server, view)
+    case = quality.magnified_case(page, sampler, view, 2, 1024, quality.SAMPLE_SEED, "h264")
+    rows, _, noise, _ = quality.judge(view, [case], 1024, 1024)
+    by = {r["method"]: r for r in rows}
+    ours, centre, bilinear = (by[m]["psnr"] for m in (quality.SRSSIS, quality.NO_MSAA, quality.BILINEAR))
+    print(f"cornell x2: SRSSIS {ours:.2f} dB (MSAA), {centre:.2f} dB (centre), bilinear {bilinear:.2f} dB, "
+          f"bicubic radiance {by[quality.BICUBIC]['psnr']:.2f}, EASU {by[quality.EASU]['psnr']:.2f}, ceiling {noise['ceiling']:.2f} dB")
     assert ours >= 30.0
-    assert ceiling >= ours + 6.0
+    assert noise["ceiling"] >= ours + 6.0
     assert centre > bilinear  # same pixel-centre footing, same inputs
-
-
-def _moved_sideways(camera, metres):
-    m = camera.matrix.copy()
-    m[:3, 3] += m[:3, 0] * metres
-    return camera.model_copy(update={"matrixWorld": m.T.ravel().tolist()})
+    assert 0.8 < by[quality.SRSSIS]["ssim"] <= 1 and 0 < by[quality.SRSSIS]["flip"] < 0.2
+    assert by[quality.SRSSIS]["flip"] < by[quality.BICUBIC]["flip"]  # G-buffer edges against blurred radiance
 
 
 def test_outer_filter_helps_after_a_1m_lateral_move(page, server):
-    scene, size, scale = "room", 200, 2
-    start = load_gltf(registry.builtin_path(scene)).poses["default"].with_aspect(1.0)
-    moved = _moved_sideways(start, 1.0)
-    reference = display(reference_radiance(scene, moved, size, size, 1024))
-    sample = reference_sample(scene, start, size // scale, size // scale, 1024, seed=SAMPLE_SEED)
-    on = psnr(client_image(page, server, scene, moved, size, size, scale, [sample], outer=1), reference)
-    off = psnr(redraw(page, outer=False), reference)
+    size, scale = 200, 2
+    start = _view("room", size).aspect_camera
+    moved = _view("room", size, outer.MOVES["1 m lateral"](start))
+    sampler = Sampler(moved.path)
+    quality.open_view(page, server, moved)
+    sample = quality.render_sample(sampler, moved, start.with_aspect(1.0), size // scale, size // scale, 1024, quality.SAMPLE_SEED)
+    message, *_ = quality.streamed_sample(sample, "room", "h264")
+    reference, _ = quality.reference(moved.path, moved.aspect_camera, size, size, 1024)
+    on = psnr(quality.show_samples(page, "room", [message], scale=scale, outer=True), reference)
+    off = psnr(quality.redraw(page, outer=False), reference)
     print(f"room, 1 m lateral, x2: outer on {on:.2f} dB, off {off:.2f} dB")
     assert on > off

@@ -21,3 +21,13 @@ def checker(n=8, px=32):
     img = np.where(np.kron(cells, np.ones((px, px), bool))[..., None], CHECKER_SRGB[0], CHECKER_SRGB[1])
     return np.repeat(img, 3, axis=2).astype(np.uint8)
 
+
+
+def interior(mask):
+    """The pixels of mask whose four neighbours are in it too (away from its edges)."""
+    m = mask.copy()
+    m[1:] &= mask[:-1]
+    m[:-1] &= mask[1:]
+    m[:, 1:] &= mask[:, :-1]
+    m[:, :-1] &= mask[:, 1:]
+    return m

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from scene_fixtures import CHECKER_SRGB, checker, quad
+from scene_fixtures import CHECKER_SRGB, checker, interior, quad
 from srssis.camera import Camera
 from srssis.gltf import load_gltf, srgb_to_linear
 from srssis.sampler import Sampler, estimate_irradiance
@@ -64,7 +64,7 @@ def test_texture_is_visible_in_albedo(sample):
     floor = _floor(sample)
     expected, cells = _checker_albedo(sample.position)
     # pixels whose whole 3x3 neighbourhood lies in one square: no filtering across a checker edge
-    inside = _interior(floor & cells) | _interior(floor & ~cells)
+    inside = interior(floor & cells) | interior(floor & ~cells)
     assert inside.sum() > 1000
     got, want = sample.albedo[inside][:, 0], expected[inside]
     # distant pixels span several texels, so a few still straddle a filtered edge
@@ -77,24 +77,15 @@ def test_texture_is_visible_in_albedo(sample):
 def test_emissive_surface_is_in_emission_and_nowhere_else(sample):
     panel = sample.hit & (np.abs(sample.position[..., 2] + 1.9) < 1e-3)
     assert panel.sum() > 10
-    np.testing.assert_allclose(sample.emission[panel & _interior(panel)], np.broadcast_to(EMIT, (int((panel & _interior(panel)).sum()), 3)), rtol=1e-4)
+    np.testing.assert_allclose(sample.emission[panel & interior(panel)], np.broadcast_to(EMIT, (int((panel & interior(panel)).sum()), 3)), rtol=1e-4)
     assert np.abs(sample.emission[_floor(sample)]).max() < 1e-6
-
-
-def _interior(mask):
-    m = mask.copy()
-    m[1:] &= mask[:-1]
-    m[:-1] &= mask[1:]
-    m[:, 1:] &= mask[:, :-1]
-    m[:, :-1] &= mask[:, 1:]
-    return m
 
 
 def test_light_falls_off_from_the_point_light(converged):
     """Irradiance estimate on a Lambertian floor is E/π = I·cosθ/(π d²), the inverse-square law.
     (Each path picks one of the two emitters, so the point light's share is noisy at low spp.)"""
     sample = converged
-    floor = _floor(sample) & _interior(_floor(sample))
+    floor = _floor(sample) & interior(_floor(sample))
     d = sample.position - LIGHT
     dist = np.linalg.norm(d, axis=-1)
     cos = LIGHT[1] / dist

@@ -96,9 +96,9 @@ class App {
     this.stats = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, width: 0, height: 0,
       sampleRate: 0, kbps: 0, latencyMs: null, framesReceived: 0, framesMatched: 0, framesDropped: 0, framesSkipped: 0, colourError: null, errors: 0, connection: 'none' };
     this.resize();
-    this.setCamera(loaded.poses.default || Object.values(loaded.poses)[0] || this.fallbackPose());
     this.controls = new OrbitControls(this.camera, this.canvas);
-    this.controls.target.copy(this.orbitTarget());
+    // after the controls: their constructor turns the camera toward their target, the origin
+    this.setCamera(loaded.poses.default || Object.values(loaded.poses)[0] || this.fallbackPose());
     this.controls.addEventListener('change', () => this.requestFrame());
     this.controls.addEventListener('end', () => this.options.auto && this.requestSample());
     addEventListener('resize', () => { this.resize(); this.requestFrame(); });

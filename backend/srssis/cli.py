@@ -1,4 +1,4 @@
-"""The `srssis` command line: list scenes, render a sample frame, serve the app."""
+"""The `srssis` command line: list scenes, render a sample frame, serve the app, run the bench."""
 
 from __future__ import annotations
 
@@ -107,41 +107,41 @@ def render(
     err.print(f"wrote {out}/ ({width}x{height}, {spp} spp, Imax {meta['imax']:.3g}, {meta['render_ms']:.0f} ms, {meta['variant']})")
 
 
-@app.command()
-def quality(
-    scene: list[str] = typer.Option(["cornell"], help="Built-in scene or .glb path (repeat for several)."),
-    pose: str = typer.Option("default", help="Named pose of each scene."),
-    size: int = typer.Option(256, min=16, max=2048, help="Square display resolution."),
-    scales: str = typer.Option("2,3,4,6", help="Magnifications, comma-separated."),
-    ref_spp: int = typer.Option(1024, min=1, help="spp of each of the two seeded references."),
-    sample_spp: int = typer.Option(1024, min=1, help="spp of the (converged) samples."),
-    out: Optional[Path] = typer.Option(None, help="Write the rows as JSON here."),
-) -> None:
-    """PSNR of the real client (headless Chromium) against converged references, beside bilinear
-    irradiance upsampling, at each magnification. References are cached (srssis.references)."""
-    import tempfile
-
-    from .bench.harness import chromium, serving
-    from .bench.quality import measure
-
+def _scales(text: str) -> list[float]:
     try:
-        magnifications = [float(s) for s in scales.split(",") if s.strip()]
+        values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise SrssisError(f"--scales: expected numbers separated by commas, not {scales!r}") from None
+        raise SrssisError(f"--scales: expected numbers separated by commas, not {text!r}") from None
+    if not values or any(not (1 <= v <= 16) for v in values):
+        raise SrssisError(f"--scales: each magnification must lie in 1..16, not {text!r}")
+    return values
+
+
+@app.command()
+def bench(
+    scene: list[str] = typer.Option(["cornell", "room", "atrium", "billiards"], help="Built-in scene or .glb/.gltf path (repeat for several)."),
+    quick: bool = typer.Option(False, "--quick", help="Small resolution, one pose, short path: minutes, for CI."),
+    poses: Optional[Path] = typer.Option(None, help="JSON file of named cameras for the scenes given as files."),
+    pose: list[str] = typer.Option([], help="Named pose to judge (repeat); default: all (one with --quick)."),
+    scales: str = typer.Option("2,3,4,6", help="Magnifications, comma-separated."),
+    width: Optional[int] = typer.Option(None, min=16, max=1024, help="Display width (default 256, 96 with --quick)."),
+    height: Optional[int] = typer.Option(None, min=16, max=1024, help="Display height (default 256, 96 with --quick)."),
+    sample_spp: Optional[int] = typer.Option(None, min=1, max=65536, help="spp of every sample (default 256, 64 with --quick)."),
+    outer_scene: list[str] = typer.Option([], help="Scenes for the outer-filter table (default: all)."),
+    direct: bool = typer.Option(True, help="Also judge the direct irradiance estimate."),
+    out: Path = typer.Option(Path("bench-out"), help="Where report.md, results.json, plots and grids go."),
+) -> None:
+    """The paper's Tables 1–5 and latency, every method beside its baselines, on one machine."""
+    from .bench.run import Settings, run
+
     for name in scene:
         registry.resolve(name)
-    rows = []
-    with serving() as url, tempfile.TemporaryDirectory() as profile, chromium(Path(profile)) as browser:
-        page = browser.new_page()
-        for name in scene:
-            rows += measure(page, url, name, pose, size, magnifications, ref_spp, sample_spp,
-                            progress=lambda s, k: err.print(f"{s} x{k:g} done"))
-    table = Table("scene", "scale", "method", "PSNR dB", "noise-corrected", "ceiling")
-    for r in rows:
-        table.add_row(r["scene"], f"{r['scale']:g}", r["method"], f"{r['psnr']:.2f}", f"{r['psnr_corrected']:.2f}", f"{r['ceiling']:.2f}")
-    Console().print(table)
-    if out is not None:
-        out.write_text(json.dumps(rows, indent=2))
+    given = {k: v for k, v in {"width": width, "height": height, "sample_spp": sample_spp}.items() if v is not None}
+    common = dict(poses_file=poses, pose_names=list(pose), scales=_scales(scales), direct=direct,
+                  outer_scenes=list(outer_scene) or None, **given)
+    settings = Settings.quick_defaults(list(scene), out, **common) if quick else Settings(scenes=list(scene), out=out, **common)
+    results = run(settings, err)
+    err.print(f"wrote {out}/report.md ({len(results['quality'])} quality rows, {results['settings']['seconds']:.0f} s)")
 
 
 @app.command()

@@ -48,3 +48,27 @@ def psnr_noise_corrected(a: np.ndarray, b: np.ndarray, noise_variance: float, da
     if not (noise_variance >= 0 and math.isfinite(noise_variance)):
         raise ValueError(f"noise_variance must be finite and >= 0, not {noise_variance}")
     return psnr_from_mse(max(mse(a, b) - noise_variance, min_mse), data_range)
+
+
+def ssim(a: np.ndarray, b: np.ndarray, data_range: float = 1.0) -> float:
+    """Structural similarity (scikit-image, Gaussian-weighted as Wang et al.), over RGB."""
+    from skimage.metrics import structural_similarity
+
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    if a.shape != b.shape:
+        raise ValueError(f"images differ in shape: {a.shape} vs {b.shape}")
+    return float(structural_similarity(a, b, data_range=data_range, channel_axis=-1, gaussian_weights=True,
+                                       sigma=1.5, use_sample_covariance=False))
+
+
+def flip(reference: np.ndarray, test: np.ndarray) -> tuple[float, np.ndarray]:
+    """Mean LDR-FLIP error (NVIDIA's flip-evaluator, 67 pixels per degree) and its per-pixel map,
+    for display-referred sRGB images in [0, 1]."""
+    import flip_evaluator
+
+    ref = np.ascontiguousarray(np.clip(reference, 0, 1), np.float32)
+    tst = np.ascontiguousarray(np.clip(test, 0, 1), np.float32)
+    if ref.shape != tst.shape:
+        raise ValueError(f"images differ in shape: {ref.shape} vs {tst.shape}")
+    error_map, mean, _ = flip_evaluator.evaluate(ref, tst, "LDR", inputsRGB=True, applyMagma=False)
+    return float(mean), np.asarray(error_map)

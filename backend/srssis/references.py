@@ -195,6 +195,14 @@ def reference_path(scene: str | Path | Scene, camera: Camera | str, width: int, 
     return ReferenceKey(scene_hash(_scene_path(scene)), cam, width, height, seed, max_depth).stem(spp).with_suffix(".npy")
 
 
+def cached_spp(scene: str | Path | Scene, camera: Camera | str, width: int, height: int,
+               seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> list[int]:
+    """The spp counts at which this reference is cached, ascending."""
+    stem = reference_path(scene, camera, width, height, 1, seed, max_depth).name.removesuffix("-1spp.npy")
+    found = (re.fullmatch(re.escape(stem) + r"-(\d+)spp\.npy", p.name) for p in cache_dir().glob(stem + "-*spp.npy"))
+    return sorted(int(m.group(1)) for m in found if m)
+
+
 def reference_info(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
                    seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> dict | None:
     """The cached reference's metadata (render_s, variant, …), or None when it is not cached."""
@@ -287,13 +295,13 @@ def _finish(stem: Path, sample: Sample, label: str, path: Path) -> np.ndarray:
 
 def noise_ceiling(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
                   max_depth: int = DEFAULT_MAX_DEPTH, progress: Progress | None = None,
-                  seeds: tuple[int, int] = CEILING_SEEDS) -> dict:
+                  seeds: tuple[int, int] = CEILING_SEEDS, sampler: Sampler | None = None) -> dict:
     """How far two independently seeded spp references agree, on the display-referred 8-bit sRGB
     images (to_display / 255, in [0, 1]): the best PSNR anything can score against one of them.
     noise_variance = mse / 2 is one reference's per-pixel noise variance, what
     metrics.psnr_noise_corrected subtracts. The first seed is reference_radiance's default."""
     scene = _with_poses(scene, camera)
-    loaded: list[Sampler] = []
+    loaded: list[Sampler] = [] if sampler is None else [sampler]
 
     def shared_sampler() -> Sampler:  # load the scene once, and only if something must be rendered
         if not loaded:

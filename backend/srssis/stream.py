@@ -17,6 +17,7 @@ VIDEO_CLOCK = 90_000  # RTP video clock rate
 _LIBS = {"h264": "libx264", "vp8": "libvpx"}
 _MATRIX = {"h264": "ITU709", "vp8": "ITU601"}
 CRF = 4  # x264 constant-rate factor: transparent for irradiance (the bitrate cap still holds)
+MACROBLOCK = 16  # the strip starts on a macroblock row: sharing one with the image cost its last rows 13 levels
 
 
 def _cfg() -> dict:
@@ -24,12 +25,12 @@ def _cfg() -> dict:
 
 
 def frame_size(width: int, height: int) -> tuple[int, int]:
-    """The video frame's size for a width×height image: even, at least min_width wide, plus the
-    code strip and the calibration patches under it."""
+    """The video frame's size for a width×height image: even, at least min_width wide, the image's
+    rows padded to whole macroblocks, then the code strip and the calibration patches."""
     cfg = _cfg()
     w = max(width, cfg["min_width"])
     w += w % 2
-    h = height + height % 2 + cfg["code_rows"] + cfg["calibration_rows"]
+    h = -(-height // MACROBLOCK) * MACROBLOCK + cfg["code_rows"] + cfg["calibration_rows"]
     return w, h
 
 

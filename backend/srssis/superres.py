@@ -209,3 +209,24 @@ def bilinear_irradiance(view: ViewBuffers, sample: SampleFrame, background=(0.0,
     out = out.reshape(H, W, 3)
     colour = view.emissive + view.albedo * out
     return np.where(view.covered[..., None], colour, np.asarray(background, np.float64)), out
+
+
+def seen_by_sample(view: ViewBuffers, sample: SampleFrame, tolerance: float = 0.02) -> np.ndarray:
+    """(H, W) bool: covered pixels whose surface point the sample saw — it reprojects inside the
+    sample's frame and one of the 3×3 texels around it holds the same depth (within `tolerance`
+    relative, plus 1 cm: a coarse texel on a slanted surface spans a range of depths), so it is
+    neither out of frame nor occluded there."""
+    H, W = view.covered.shape
+    mask = view.covered.ravel()
+    u, d_p, _, inside = _reproject(sample.camera, sample.size, view.position.reshape(-1, 3)[mask].astype(np.float64))
+    w_img, h_img = sample.size
+    base = np.floor(u).astype(np.int64)
+    match = np.zeros(len(u), bool)
+    for dx, dy in inner_offsets():
+        sx, sy = np.clip(base[:, 0] + dx, 0, w_img - 1), np.clip(base[:, 1] + dy, 0, h_img - 1)
+        d_s = sample.gbuffer[sy, sx, 3].astype(np.float64)
+        match |= (d_s > 0) & (np.abs(d_s - d_p) <= tolerance * d_p + 0.01)
+    seen = inside & match
+    out = np.zeros(H * W, bool)
+    out[mask] = seen
+    return out.reshape(H, W)

@@ -18,9 +18,11 @@ def open_client(page, server, scene="cornell", width=160, height=120, **query):
     return page
 
 
-def sample_message(sample, scene: str) -> dict:
-    """A sample exactly as the server sends it: the encoded PNG as a data URL and its metadata."""
-    encoded, mapping = encode_sample(sample)
+def sample_message(sample, scene: str, encoded: np.ndarray | None = None) -> dict:
+    """A sample exactly as the server sends it: the encoded PNG as a data URL and its metadata.
+    `encoded` replaces the encoder's bytes (with what came out of a video decoder, say)."""
+    sent, mapping = encode_sample(sample)
+    encoded = sent if encoded is None else encoded
     png = io.BytesIO()
     Image.fromarray(encoded).save(png, format="PNG")
     meta = sample_meta(sample, mapping, scene)

@@ -19,8 +19,12 @@ def _blend_rotation(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
 
 def path_cameras(scene: Scene, name: str = "bench", fps: float = 30.0) -> list[Camera]:
     spec = scene.camera_paths[name]
-    keys = [Camera(**k) for k in spec["keyframes"]]
-    steps = max(1, int(round(spec.get("seconds_per_segment", 1.0) * fps)))
+    return keyframe_cameras([Camera(**k) for k in spec["keyframes"]], fps, spec.get("seconds_per_segment", 1.0))
+
+
+def keyframe_cameras(keys: list[Camera], fps: float, seconds_per_segment: float) -> list[Camera]:
+    """Camera states at fps from keyframe to keyframe, seconds_per_segment each."""
+    steps = max(1, int(round(seconds_per_segment * fps)))
     cams = []
     for a, b in zip(keys, keys[1:]):
         for i in range(steps):
@@ -31,3 +35,21 @@ def path_cameras(scene: Scene, name: str = "bench", fps: float = 30.0) -> list[C
             cams.append(a.model_copy(update={"matrixWorld": m.T.ravel().tolist(), "fov": (1 - t) * a.fov + t * b.fov}))
     cams.append(keys[-1])
     return cams
+
+
+def bench_path(scene: Scene, poses: dict[str, Camera], fps: float = 30.0, seconds: float = 4.0) -> list[Camera]:
+    """`seconds` of the scene's bench path at fps; a scene without one goes from pose to pose (one
+    second each), and a single pose is dollied 0.5 m sideways and back."""
+    if "bench" in scene.camera_paths:
+        cams = path_cameras(scene, "bench", fps)
+    else:
+        keys = list(poses.values())
+        if len(keys) == 1:
+            m = keys[0].matrix.copy()
+            m[:3, 3] += 0.5 * m[:3, 0]
+            keys = [keys[0], keys[0].model_copy(update={"matrixWorld": m.T.ravel().tolist()}), keys[0]]
+        cams = keyframe_cameras(keys, fps, 1.0)
+    frames = max(2, int(round(seconds * fps)))
+    while len(cams) < frames:  # a short path is run back and forth
+        cams = cams + cams[::-1][1:]
+    return cams[:frames]

@@ -1,25 +1,72 @@
-"""Reconstruction quality (the paper's Table 1): the real client's image against a converged
-full-resolution Mitsuba reference, beside baselines on the same inputs."""
+"""Reconstruction quality (the paper's Table 1): the real client's image, from samples that went
+through the real video codec, against a converged full-resolution Mitsuba reference, beside
+baselines given the same sample (same camera, seed, spp and pixel count) and the same display
+transform.
+
+Methods, per magnification s (sample w/s × h/s):
+- srssis: the client's shader (MSAA 4×) on the eq. 4 irradiance;
+- srssis (no MSAA): the same shader, one sample per pixel;
+- srssis (direct estimate): the shader on irradiance estimated without the ratio (srssis.direct);
+- bilinear irradiance: the NumPy twin's bilinear irradiance upsampling (no edge-stopping) on the
+  client's own G-buffer at pixel centres;
+- bicubic radiance / FSR 1 EASU radiance: the sample's low-resolution radiance, tone-mapped,
+  streamed and upscaled on the client (what a low-resolution pixel stream plus upscaling gives);
+- native pixel streaming (s = 1): full-resolution radiance at the same spp through the codec.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from .. import codec
 from ..camera import Camera
 from ..display import to_display
-from ..gltf import load_gltf
-from ..metrics import psnr, psnr_noise_corrected
-from ..references import CEILING_SEEDS, noise_ceiling, reference_radiance, reference_sample
+from ..metrics import flip, psnr, psnr_noise_corrected, ssim
+from ..references import CEILING_SEEDS, cached_spp, noise_ceiling, reference_radiance, reference_sample
 from ..sample_io import encode_sample
-from ..sampler import Sample
-from ..scenes import registry
+from ..sampler import Sample, Sampler
 from ..superres import SampleFrame, ViewBuffers, bilinear_irradiance
+from . import upscale
 from .client import open_client, read_buffer, read_pixels, sample_message
+from .video import transmit
 
 SAMPLE_SEED = 11  # far from the references' seeds: a sample never repeats a reference's paths
+CEILING_MARGIN_DB = 6.0  # a reference's ceiling stands this far above the best figure it judges
+
+SRSSIS, NO_MSAA, DIRECT = "srssis", "srssis (no MSAA)", "srssis (direct estimate)"
+BILINEAR, BICUBIC, EASU, NATIVE = "bilinear irradiance", "bicubic radiance", "FSR 1 EASU radiance", "native pixel streaming"
+
+
+@dataclass
+class View:
+    """One view the bench judges: a scene (its name on the server, and its file), a named pose,
+    the display size."""
+
+    scene: str
+    path: Path
+    pose: str
+    camera: Camera
+    width: int
+    height: int
+    background: tuple = (0.0, 0.0, 0.0)  # what the client clears to where no geometry is
+
+    @property
+    def aspect_camera(self) -> Camera:
+        return self.camera.with_aspect(self.width / self.height)
+
+
+@dataclass
+class Case:
+    """What every method showed for one view at one magnification, and what it cost."""
+
+    scale: float
+    images: dict[str, np.ndarray] = field(default_factory=dict)  # display-referred [0, 1], row 0 at the top
+    sample_pixels: int = 0
+    bytes_per_frame: dict[str, int] = field(default_factory=dict)
 
 
 def display(radiance: np.ndarray) -> np.ndarray:
@@ -27,36 +74,21 @@ def display(radiance: np.ndarray) -> np.ndarray:
     return to_display(radiance).astype(np.float64) / 255.0
 
 
-def reference(scene, camera: Camera, width: int, height: int, spp: int) -> tuple[np.ndarray, dict]:
+def reference(scene, camera: Camera, width: int, height: int, spp: int, progress=None, sampler: Sampler | None = None) -> tuple[np.ndarray, dict]:
     """The mean of the two seeded references, and its noise: the ceiling of the pair plus 3 dB,
     as averaging two independent estimates halves the variance."""
-    pair_stats = noise_ceiling(scene, camera, width, height, spp)
+    pair_stats = noise_ceiling(scene, camera, width, height, spp, progress=progress, sampler=sampler)
     pair = [reference_radiance(scene, camera, width, height, spp, seed=s) for s in CEILING_SEEDS]
     noise = {"ceiling": pair_stats["psnr"] + 10 * math.log10(2), "noise_variance": pair_stats["noise_variance"] / 2, "spp": 2 * spp}
     return display(0.5 * (pair[0] + pair[1])), noise
 
 
-def decoded_irradiance(sample: Sample) -> np.ndarray:
-    """The irradiance exactly as the client decodes it, through the 8-bit mapping (rows down)."""
-    encoded, mapping = encode_sample(sample)
-    return codec.decode(encoded, mapping)
-
-
-def sample_frame(sample: Sample) -> SampleFrame:
-    """A server sample as the twin takes it (rows up, as WebGL holds them)."""
+def sample_frame(sample: Sample, encoded: np.ndarray, mapping: codec.Mapping) -> SampleFrame:
+    """A sample as the twin takes it (rows up, as WebGL holds them), from the bytes the client got."""
     gbuffer = np.concatenate([sample.normal, sample.depth[..., None]], axis=-1)
     irr = sample.irradiance[sample.valid]
-    return SampleFrame(camera=sample.camera, irradiance=np.flipud(decoded_irradiance(sample)).astype(np.float64),
+    return SampleFrame(camera=sample.camera, irradiance=np.flipud(codec.decode(encoded, mapping)).astype(np.float64),
                        gbuffer=np.flipud(gbuffer).astype(np.float32), mean_irradiance=irr.mean(0) if irr.size else np.zeros(3))
-
-
-def client_image(page, server, scene: str, camera: Camera, width: int, height: int, scale: float, samples, **options) -> np.ndarray:
-    """The client's final image (display-referred, [0, 1], rows down) for these samples (oldest first)."""
-    open_client(page, server, scene=scene, width=width, height=height, scale=scale, **options)
-    page.evaluate("(c) => window.srssis.setCamera(c)", camera.model_dump())
-    for sample in samples:
-        page.evaluate("(m) => window.srssis.loadSample(m)", sample_message(sample, scene))
-    return redraw(page)
 
 
 def redraw(page, **options) -> np.ndarray:
@@ -66,32 +98,112 @@ def redraw(page, **options) -> np.ndarray:
     return read_pixels(page)[..., :3].astype(np.float64) / 255.0
 
 
+def show_samples(page, scene: str, messages: list[dict], **options) -> np.ndarray:
+    """The client's final image for these sample messages (oldest first)."""
+    page.evaluate("() => window.srssis.clearSamples()")
+    for message in messages:
+        page.evaluate("(m) => window.srssis.loadSample(m)", message)
+    return redraw(page, **options)
+
+
 def view_buffers(page) -> ViewBuffers:
     position, normal, albedo, emissive = (read_buffer(page, n) for n in ("position", "normal", "albedo", "emissive"))
     return ViewBuffers(position[..., :3], normal[..., :3], albedo[..., :3], emissive[..., :3], position[..., 3] > 0.5)
 
 
-def measure(page, server, scene: str, pose: str, size: int, scales, ref_spp: int, sample_spp: int, progress=None) -> list[dict]:
-    """Rows of {scene, pose, scale, method, psnr, psnr_corrected, ceiling} for SRSSIS (the shader
-    with MSAA, and at pixel centres) and bilinear irradiance upsampling (pixel centres), all on
-    the same sample and against the same reference."""
-    data = load_gltf(registry.resolve(scene))
-    camera = data.poses[pose].with_aspect(1.0)
-    env = data.environment
-    background = env["radiance"] if env and env["type"] == "constant" else (0.0, 0.0, 0.0)  # as the client clears
-    ref, noise = reference(scene, camera, size, size, ref_spp)
-    rows = []
-    for scale in scales:
-        side = math.ceil(size / scale)
-        sample = reference_sample(scene, camera, side, side, sample_spp, seed=SAMPLE_SEED)
-        images = {"srssis": client_image(page, server, scene, camera, size, size, scale, [sample], msaa=1)}
-        images["srssis (no MSAA)"] = redraw(page, msaa=False)
-        colour, _ = bilinear_irradiance(view_buffers(page), sample_frame(sample), background=background)
-        images["bilinear irradiance"] = np.flipud(display(colour))
-        for method, image in images.items():
-            rows.append({"scene": scene, "pose": pose, "size": size, "scale": scale, "method": method,
-                         "psnr": psnr(image, ref), "psnr_corrected": psnr_noise_corrected(image, ref, noise["noise_variance"]),
-                         "ceiling": noise["ceiling"], "ref_spp": noise["spp"], "sample_spp": sample_spp})
-        if progress:
-            progress(scene, scale)
-    return rows
+def streamed_sample(sample: Sample, scene: str, codec_name: str) -> tuple[dict, np.ndarray, codec.Mapping, int]:
+    """The sample as the client receives it over the video stream: its message (with the decoded
+    bytes in place of the encoder's input), the decoded bytes, the mapping, the frame's size."""
+    encoded, mapping = encode_sample(sample)
+    sent = transmit([encoded], codec=codec_name)
+    return sample_message(sample, scene, encoded=sent.frames[0]), sent.frames[0], mapping, sent.bytes_per_frame[0]
+
+
+def streamed_radiance(radiance: np.ndarray, codec_name: str) -> tuple[np.ndarray, int]:
+    """A tone-mapped radiance image through the video stream: (display image [0, 1], bytes)."""
+    sent = transmit([to_display(radiance)], codec=codec_name)
+    return sent.frames[0].astype(np.float64) / 255.0, sent.bytes_per_frame[0]
+
+
+def render_sample(sampler: Sampler, view: View, camera: Camera, width: int, height: int, spp: int, seed: int) -> Sample:
+    """`Sampler.render_progressive`, cached on disk like the references (bit-identical either way),
+    so a repeated bench run judges the very same samples without rendering them again."""
+    return reference_sample(view.path, camera, width, height, spp, seed=seed, sampler=sampler)
+
+
+def native_case(sampler: Sampler, view: View, spp: int, seed: int, codec_name: str) -> Case:
+    full = render_sample(sampler, view, view.aspect_camera, view.width, view.height, spp, seed)
+    image, size = streamed_radiance(full.radiance, codec_name)
+    return Case(1.0, {NATIVE: image}, view.width * view.height, {NATIVE: size})
+
+
+def magnified_case(page, sampler: Sampler, view: View, scale: float, spp: int, seed: int, codec_name: str,
+                   direct_sampler=None) -> Case:
+    """Every method at one magnification, from one sample (and, for the direct estimate, the same
+    camera, seed and spp estimated the other way)."""
+    w, h = max(1, math.ceil(view.width / scale)), max(1, math.ceil(view.height / scale))
+    camera = view.aspect_camera.with_aspect(w / h)
+    sample = render_sample(sampler, view, camera, w, h, spp, seed)
+    case = Case(scale, sample_pixels=w * h)
+    page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": scale, "msaa": True})
+    message, received, mapping, size = streamed_sample(sample, view.scene, codec_name)
+    case.images[SRSSIS] = show_samples(page, view.scene, [message])
+    case.images[NO_MSAA] = redraw(page, msaa=False)
+    colour, _ = bilinear_irradiance(view_buffers(page), sample_frame(sample, received, mapping), background=view.background)
+    case.images[BILINEAR] = np.flipud(display(colour))
+    case.bytes_per_frame.update({SRSSIS: size, NO_MSAA: size, BILINEAR: size})
+    if direct_sampler is not None:
+        direct = direct_sampler(camera, w, h, spp, seed)
+        message, _, _, size = streamed_sample(direct, view.scene, codec_name)
+        case.images[DIRECT] = show_samples(page, view.scene, [message], msaa=True)
+        case.bytes_per_frame[DIRECT] = size
+    low, size = streamed_radiance(sample.radiance, codec_name)
+    case.images[BICUBIC] = upscale.bicubic(low, view.height, view.width)
+    case.images[EASU] = upscale.fsr1(low, view.height, view.width)
+    case.bytes_per_frame.update({BICUBIC: size, EASU: size})
+    return case
+
+
+def open_view(page, server: str, view: View) -> None:
+    open_client(page, server, scene=view.scene, width=view.width, height=view.height, scale=2, msaa=1)
+    page.evaluate("(c) => window.srssis.setCamera(c)", view.aspect_camera.model_dump())
+
+
+def score(view: View, cases: list[Case], ref: np.ndarray, noise: dict, extra: dict | None = None) -> tuple[list[dict], dict]:
+    """Rows of Table 1 for these cases against this reference, and the FLIP maps by (scale, method)."""
+    rows, maps = [], {}
+    for case in cases:
+        for method, image in case.images.items():
+            mean_flip, flip_map = flip(ref, image)
+            maps[(case.scale, method)] = flip_map
+            rows.append({"scene": view.scene, "pose": view.pose, "width": view.width, "height": view.height,
+                         "scale": case.scale, "method": method, "psnr": psnr(image, ref),
+                         "psnr_corrected": psnr_noise_corrected(image, ref, noise["noise_variance"]),
+                         "ssim": ssim(image, ref), "flip": mean_flip, "ceiling": noise["ceiling"], "ref_spp": noise["spp"],
+                         "sample_pixels": case.sample_pixels, "bytes_per_frame": case.bytes_per_frame.get(method),
+                         **(extra or {})})
+    return rows, maps
+
+
+def adequate_reference(view: View, ref_spp: int, ref_spp_max: int, best_psnr, progress=None,
+                       sampler: Sampler | None = None) -> tuple[np.ndarray, dict]:
+    """The view's reference, its spp doubled (cached runs continue) until its ceiling stands
+    CEILING_MARGIN_DB above best_psnr(reference), or ref_spp_max is reached. It starts from the
+    longest pair already cached within ref_spp_max, when that is longer than ref_spp."""
+    both = [set(cached_spp(view.path, view.aspect_camera, view.width, view.height, seed=s)) for s in CEILING_SEEDS]
+    spp = max([ref_spp, *(n for n in both[0] & both[1] if n <= ref_spp_max)])
+    while True:
+        ref, noise = reference(view.path, view.aspect_camera, view.width, view.height, spp, progress, sampler)
+        noise["margin_met"] = bool(noise["ceiling"] >= best_psnr(ref) + CEILING_MARGIN_DB)
+        if noise["margin_met"] or 2 * spp > ref_spp_max:
+            return ref, noise
+        spp *= 2
+
+
+def judge(view: View, cases: list[Case], ref_spp: int, ref_spp_max: int, extra: dict | None = None, progress=None,
+          sampler: Sampler | None = None):
+    """Rows of Table 1 for the cases against an adequate reference: (rows, reference, noise, FLIP maps)."""
+    best = lambda ref: max(psnr(image, ref) for case in cases for image in case.images.values())  # noqa: E731
+    ref, noise = adequate_reference(view, ref_spp, ref_spp_max, best, progress, sampler)
+    rows, maps = score(view, cases, ref, noise, extra)
+    return rows, ref, noise, maps

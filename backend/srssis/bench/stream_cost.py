@@ -11,15 +11,12 @@ import numpy as np
 from ..display import to_display
 from ..sample_io import encode_sample
 from ..sampler import Sampler
-from ..stream import FrameEncoder, with_code
+from .video import transmit
 
 
 def _stream(images: list[np.ndarray], fps: float, codec: str) -> float:
     """Bytes per second of these frames encoded as one stream at fps."""
-    encoder = FrameEncoder(codec, frame_rate=fps)
-    for k, image in enumerate(images):
-        encoder.encode(with_code(image, k), pts=int(k * 90_000 / fps))
-    return encoder.bytes_out / (len(images) / fps)
+    return transmit(images, fps, codec, decode=False).bytes_per_s
 
 
 def measure(sampler: Sampler, cameras, width: int, height: int, scales, spp: int, fps: float = 30.0,

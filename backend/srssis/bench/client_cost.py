@@ -1,0 +1,108 @@
+"""Client cost (the paper's Table 3): the frame time of the SRSSIS client against an unlit albedo
+rasterizer and three.js's own direct lighting (8 shadowed lights), measured in one page
+(web/bench/client-cost.html) on the same canvas, scene and camera, interleaved in rounds.
+
+    python -m srssis.bench.client_cost --scenes cornell room --size 320x240
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import json
+import math
+import tempfile
+from pathlib import Path
+from urllib.parse import urlencode
+
+import numpy as np
+
+METHODS = {
+    "srssis": "srssis (SR + present)",
+    "unlit": "unlit albedo forward",
+    "standard": "three.js MeshStandardMaterial, 8 shadowed lights",
+    "standard_static": "three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps",
+}
+DEFAULT_METHODS = ("srssis", "unlit", "standard")
+
+
+def open_page(page, server: str, scene: str):
+    """The bench page for a scene, ready."""
+    page.goto(f"{server}/web/bench/client-cost.html?" + urlencode({"scene": scene}))
+    page.evaluate("() => window.clientCostReady")
+    return page
+
+
+def run(page, server: str, scene: str, width: int, height: int, frames: int = 20, rounds: int = 3, *,
+        scale: float = 2, msaa: bool = True, spp: int = 16, warmup: int = 3, methods=DEFAULT_METHODS,
+        shadow_map_size: int = 512, samples: list[dict] | None = None, camera: dict | None = None) -> dict:
+    """The page's whole result (per-frame lists, renderer info, extensions). `samples`: sample
+    messages (srssis.bench.client.sample_message) to use instead of asking the server for two;
+    `camera`: a camera state (default: the scene's default pose)."""
+    open_page(page, server, scene)
+    options = {"scene": scene, "width": width, "height": height, "scale": scale, "msaa": msaa, "spp": spp,
+               "frames": frames, "rounds": rounds, "warmup": warmup, "methods": list(methods),
+               "shadowMapSize": shadow_map_size}
+    if samples is not None:
+        options["samples"] = samples
+    if camera is not None:
+        options["camera"] = camera
+    return page.evaluate("(o) => window.clientCost.measure(o)", options)
+
+
+def rows_of(result: dict) -> list[dict]:
+    """Table rows, each method's median and 90th percentile over all its timed frames, and its
+    ratio to the SRSSIS client's median from the same run."""
+    methods = result["methods"]
+    reference = methods["srssis"]["ms"] if "srssis" in methods else math.nan
+    rows = []
+    for key, m in methods.items():
+        times = np.asarray(m["frame_ms"], np.float64)
+        ms = float(np.median(times))
+        rows.append({
+            "scene": result["scene"], "method": METHODS[key], "width": result["width"], "height": result["height"],
+            "ms_per_frame": ms, "ms_p90": float(np.percentile(times, 90)), "frames": int(times.size),
+            "ratio_to_srssis": ms / reference if reference > 0 else math.nan,
+            "draw_calls": m["calls"], "triangles": m["triangles"], "timing": result["timing"],
+        })
+    return rows
+
+
+def measure(page, server, scene: str, width: int, height: int, frames: int = 20, rounds: int = 3, **options) -> list[dict]:
+    """Rows {scene, method, width, height, ms_per_frame (median), ms_p90, frames, ratio_to_srssis}
+    (and draw calls, triangles, timing source) for the three clients, from one interleaved run."""
+    return rows_of(run(page, server, scene, width, height, frames, rounds, **options))
+
+
+def decode_image(image: dict) -> np.ndarray:
+    """window.clientCost.render's readback: 8-bit RGBA, row 0 at the top."""
+    return np.frombuffer(base64.b64decode(image["data"]), np.uint8).reshape(image["height"], image["width"], 4)
+
+
+def main(argv=None) -> None:
+    from .harness import chromium, serving
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenes", nargs="+", default=["cornell", "room"])
+    parser.add_argument("--size", default="320x240")
+    parser.add_argument("--frames", type=int, default=20)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--static-shadows", action="store_true", help="also time the lit client with shadow maps rendered once")
+    parser.add_argument("--json", type=Path, help="write the rows here")
+    args = parser.parse_args(argv)
+    width, height = (int(v) for v in args.size.lower().split("x"))
+    methods = (*DEFAULT_METHODS, "standard_static") if args.static_shadows else DEFAULT_METHODS
+    rows = []
+    with serving() as server, tempfile.TemporaryDirectory() as profile, chromium(Path(profile)) as context:
+        page = context.new_page()
+        for scene in args.scenes:
+            rows += measure(page, server, scene, width, height, args.frames, args.rounds, methods=methods)
+        page.close()
+    for r in rows:
+        print(f"{r['scene']:10s} {r['method']:70s} {r['ms_per_frame']:8.2f} ms (p90 {r['ms_p90']:.2f})  x{r['ratio_to_srssis']:.2f}")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,87 @@
+"""The outer filter on and off after the camera moved away from the sample's viewpoint (the
+paper's Table 2): PSNR over the whole frame, over the pixels the sample saw and over those it did
+not, and the fraction of pixels where the outer ring engaged (from the NumPy twin, which matches
+the shader to 1/255, on the client's own G-buffer)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ..camera import Camera
+from ..metrics import mse, psnr, psnr_from_mse
+from ..superres import OUTER, Params, filter_sample, seen_by_sample
+from .quality import View, adequate_reference, open_view, redraw, render_sample, sample_frame, show_samples, streamed_sample, view_buffers
+
+SAMPLE_SCALE = 2  # the sample has half the present resolution, as in the paper
+PRESENT_FOV = 60.0
+CONFIGS = {"sample 90°, present 60°": 90.0, "equal FOV 60°": 60.0}  # config → sample FOV
+
+
+def _translated(camera: Camera, right: float, back: float) -> Camera:
+    m = camera.matrix.copy()
+    m[:3, 3] += m[:3, 0] * right + m[:3, 2] * back
+    return camera.model_copy(update={"matrixWorld": m.T.ravel().tolist()})
+
+
+def _yawed(camera: Camera, degrees: float) -> Camera:
+    """Turned about the world's up axis through the camera."""
+    t = math.radians(degrees)
+    c, s = math.cos(t), math.sin(t)
+    rot = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    m = camera.matrix.copy()
+    m[:3, :3] = rot @ m[:3, :3]
+    return camera.model_copy(update={"matrixWorld": m.T.ravel().tolist()})
+
+
+MOVES = {
+    "1 m lateral": lambda c: _translated(c, 1.0, 0.0),
+    "1 m backward": lambda c: _translated(c, 0.0, 1.0),
+    "15° rotation": lambda c: _yawed(c, 15.0),
+    "20° rotation": lambda c: _yawed(c, 20.0),
+}
+
+
+def _masked_psnr(image: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
+    return psnr_from_mse(mse(image[mask], ref[mask])) if mask.any() else math.nan
+
+
+def measure(page, server: str, sampler, view: View, spp: int, seed: int, codec_name: str, ref_spp: int,
+            ref_spp_max: int, progress=None) -> tuple[list[dict], list[tuple[str, dict, np.ndarray]]]:
+    """Rows for every move and configuration, and (title, images, reference) for the image grids."""
+    start = view.aspect_camera.model_copy(update={"fov": PRESENT_FOV})
+    w, h = math.ceil(view.width / SAMPLE_SCALE), math.ceil(view.height / SAMPLE_SCALE)
+    params = Params(outer=True)
+    rows, grids = [], []
+    for move, apply in MOVES.items():
+        present = replace(view, camera=apply(start))
+        open_view(page, server, present)
+        page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": SAMPLE_SCALE, "msaa": True, "outer": True})
+        images, masks = {}, {}
+        for config, sample_fov in CONFIGS.items():
+            camera = start.model_copy(update={"fov": sample_fov}).with_aspect(w / h)
+            sample = render_sample(sampler, view, camera, w, h, spp, seed)
+            message, received, mapping, _ = streamed_sample(sample, view.scene, codec_name)
+            images[(config, True)] = show_samples(page, view.scene, [message], outer=True)
+            images[(config, False)] = redraw(page, outer=False)
+            buffers, frame = view_buffers(page), sample_frame(sample, received, mapping)
+            _, classes = filter_sample(buffers, frame, SAMPLE_SCALE, params)
+            covered = np.flipud(buffers.covered)
+            masks[config] = (covered, np.flipud(seen_by_sample(buffers, frame)), np.flipud(classes == OUTER))
+        best = lambda ref: max(psnr(image, ref) for image in images.values())  # noqa: E731
+        ref, noise = adequate_reference(present, ref_spp, ref_spp_max, best, sampler=sampler)
+        for (config, outer), image in images.items():
+            covered, seen, engaged = masks[config]
+            rows.append({"scene": view.scene, "pose": view.pose, "move": move, "config": config, "outer": outer,
+                         "width": view.width, "height": view.height, "sample_width": w, "sample_height": h,
+                         "psnr": psnr(image, ref), "psnr_seen": _masked_psnr(image, ref, seen),
+                         "psnr_unseen": _masked_psnr(image, ref, covered & ~seen),
+                         "seen_fraction": float(seen.sum() / max(covered.sum(), 1)),
+                         "engaged_fraction": float(engaged.sum() / max(covered.sum(), 1)) if outer else 0.0,
+                         "ceiling": noise["ceiling"], "ref_spp": noise["spp"]})
+        grids.append((f"{view.scene}, {move}", {f"{c}, outer {'on' if o else 'off'}": im for (c, o), im in images.items()}, ref))
+        if progress:
+            progress(move)
+    return rows, grids

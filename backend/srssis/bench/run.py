@@ -1,0 +1,282 @@
+"""`srssis bench`: the paper's Tables 1–5 and latency, measured in one run on one machine, every
+method beside its baselines, written as a report (srssis.bench.report)."""
+
+from __future__ import annotations
+
+import gc
+import json
+import math
+import os
+import platform
+import tempfile
+import time
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+from pydantic import ValidationError
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from .. import SrssisError, __version__
+from ..camera import Camera
+from ..gltf import load_gltf
+from ..sampler import Sampler
+from ..scenes import registry
+from . import client_cost, latency, outer, quality, report, stream_cost
+from .harness import chromium, serving
+from .path import bench_path
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@dataclass
+class Settings:
+    scenes: list[str]
+    out: Path
+    quick: bool = False
+    poses_file: Path | None = None
+    pose_names: list[str] = field(default_factory=list)
+    scales: list[float] = field(default_factory=lambda: [2.0, 3.0, 4.0, 6.0])
+    width: int = 256
+    height: int = 256
+    seed: int = quality.SAMPLE_SEED
+    sample_spp: int = 256
+    ref_spp: int = 512
+    ref_spp_max: int = 8192
+    codec: str = "h264"
+    direct: bool = True
+    outer_scenes: list[str] | None = None  # None: every scene
+    fps: float = 30.0
+    path_seconds: float = 2.0
+    path_spp: int = 16
+    interpolated: int = 3
+    client_frames: int = 20
+    client_rounds: int = 3
+    latency_scale: float = 4.0
+    latency_poses: int = 8
+
+    @classmethod
+    def quick_defaults(cls, scenes: list[str], out: Path, **overrides) -> "Settings":
+        base = dict(quick=True, width=96, height=96, sample_spp=64, ref_spp=256, ref_spp_max=2048, path_seconds=1.0,
+                    client_frames=8, client_rounds=2, latency_poses=4)
+        return cls(scenes=scenes, out=out, **{**base, **overrides})
+
+
+# --- scenes and poses --------------------------------------------------------------------------
+
+def load_poses(path: Path) -> dict[str, Camera]:
+    """Named cameras from a JSON file: {"poses": {name: camera}} or {name: camera}, where a camera
+    is a camera state (shared/camera.schema.json) or a look-at {"eye", "target", "fov"[, "up"]}."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise SrssisError(f"{path}: no such file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SrssisError(f"{path}: not valid JSON ({exc})") from None
+    named = data.get("poses", data) if isinstance(data, dict) else None
+    if not isinstance(named, dict) or not named:
+        raise SrssisError(f"{path}: expected an object of named cameras")
+    poses = {}
+    for name, spec in named.items():
+        try:
+            if isinstance(spec, dict) and "eye" in spec:
+                poses[name] = registry.pose_camera(spec)
+            else:
+                poses[name] = Camera.model_validate(spec)
+        except (ValidationError, KeyError, TypeError, ValueError) as exc:
+            raise SrssisError(f"{path}: pose {name!r} is not a camera ({str(exc).splitlines()[0]})") from None
+    return poses
+
+
+@dataclass
+class BenchScene:
+    arg: str  # as given: a built-in name or a file
+    name: str  # as the server calls it
+    path: Path
+    poses: dict[str, Camera]
+    background: tuple
+    data: object
+
+    def view(self, pose: str, width: int, height: int) -> quality.View:
+        return quality.View(self.name, self.path, pose, self.poses[pose], width, height, self.background)
+
+
+def bench_scene(arg: str, settings: Settings) -> BenchScene:
+    path = registry.resolve(arg)
+    data = load_gltf(path)
+    builtin = arg in registry.BUILTIN
+    poses = dict(data.poses)
+    if settings.poses_file is not None and not builtin:
+        poses = load_poses(settings.poses_file)
+    if not poses:
+        raise SrssisError(f"{arg}: no poses (the file has no cameras; give --poses FILE)")
+    chosen = [p for p in settings.pose_names if p in poses]
+    if chosen:
+        poses = {p: poses[p] for p in chosen}
+    elif settings.quick or settings.pose_names:  # a scene without the poses named judges its first
+        first = "default" if "default" in poses else next(iter(poses))
+        poses = {first: poses[first]}
+    env = data.environment
+    background = tuple(env["radiance"]) if env and env["type"] == "constant" else (0.0, 0.0, 0.0)
+    return BenchScene(arg, arg if builtin else path.stem, path, poses, background, data)
+
+
+# --- the run -----------------------------------------------------------------------------------
+
+def _versions(page) -> dict:
+    from ..variant import mitsuba, select_variant
+
+    packages = ["mitsuba", "drjit", "numpy", "av", "aiortc", "scikit-image", "flip-evaluator", "playwright"]
+    three = json.loads((ROOT / "node_modules" / "three" / "package.json").read_text())["version"]
+    return {"srssis": __version__, "python": platform.python_version(), "variant": select_variant(),
+            "mitsuba": mitsuba().__version__, "three": three, "chromium": page.evaluate("() => navigator.userAgent"),
+            **{p: metadata.version(p) for p in packages}}
+
+
+def _machine(page) -> dict:
+    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                if line.startswith("model name")), platform.processor())
+    memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
+    webgl = page.evaluate("""() => { const gl = document.createElement('canvas').getContext('webgl2');
+      const ext = gl && gl.getExtension('WEBGL_debug_renderer_info');
+      return gl ? gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER) : null; }""")
+    return {"cpu": cpu, "cores": os.cpu_count(), "memory_gb": round(memory, 1), "gpu": None, "webgl_renderer": webgl,
+            "platform": platform.platform()}
+
+
+class Steps:
+    """A progress bar over the run's steps, with the current step's name."""
+
+    def __init__(self, progress: Progress, total: int):
+        self.progress = progress
+        self.task = progress.add_task("", total=total)
+
+    def doing(self, what: str) -> None:
+        self.progress.update(self.task, description=what)
+
+    def done(self, what: str | None = None) -> None:
+        self.progress.advance(self.task)
+        if what:
+            self.doing(what)
+
+
+def _step_count(scenes: list[BenchScene], settings: Settings) -> int:
+    per_view = len(settings.scales) + 2  # each magnification, native, the judging
+    outer_count = sum(len(outer.MOVES) for s in scenes if _wants_outer(s, settings))
+    return sum(len(s.poses) * per_view + 3 for s in scenes) + outer_count
+
+
+def _wants_outer(scene: BenchScene, settings: Settings) -> bool:
+    return settings.outer_scenes is None or scene.arg in settings.outer_scenes or scene.name in settings.outer_scenes
+
+
+def _grid_path(out: Path, *parts) -> Path:
+    safe = "-".join(str(p).replace(" ", "_").replace("/", "_").replace("°", "deg").replace(",", "") for p in parts)
+    return out / "grids" / f"{safe}.png"
+
+
+def _quality(page, server, sampler, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
+    direct = None
+    if settings.direct:
+        from ..direct import direct_sample
+
+        direct = lambda camera, w, h, spp, seed: direct_sample(sampler, camera, w, h, spp, seed)  # noqa: E731
+    for pose in scene.poses:
+        view = scene.view(pose, settings.width, settings.height)
+        quality.open_view(page, server, view)
+        cases = []
+        for scale in settings.scales:
+            steps.doing(f"{scene.name} {pose}: ×{scale:g}")
+            cases.append(quality.magnified_case(page, sampler, view, scale, settings.sample_spp, settings.seed, settings.codec, direct))
+            steps.done()
+        steps.doing(f"{scene.name} {pose}: native pixel stream")
+        cases.append(quality.native_case(sampler, view, settings.sample_spp, settings.seed, settings.codec))
+        steps.done(f"{scene.name} {pose}: references")
+        rows, ref, noise, _ = quality.judge(view, cases, settings.ref_spp, settings.ref_spp_max,
+                                            extra={"sample_spp": settings.sample_spp}, sampler=sampler)
+        results["quality"] += rows
+        results["references"].append({"scene": scene.name, "pose": pose, "width": view.width, "height": view.height,
+                                      "spp": noise["spp"], "ceiling": noise["ceiling"], "margin_met": noise["margin_met"]})
+        native = cases[-1].images
+        for case in cases[:-1]:
+            path = _grid_path(settings.out, scene.name, pose, f"x{case.scale:g}")
+            report.image_grid({**case.images, **native}, ref, path, f"{scene.name} ({pose}), ×{case.scale:g}")
+            results["images"].append({"scene": scene.name, "pose": pose, "scale": case.scale, "path": str(path.relative_to(settings.out))})
+        steps.done()
+
+
+def _outer(page, server, sampler, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
+    pose = next(iter(scene.poses))
+    view = scene.view(pose, settings.width, settings.height)
+    rows, grids = outer.measure(page, server, sampler, view, settings.sample_spp, settings.seed, settings.codec,
+                                settings.ref_spp, settings.ref_spp_max, progress=lambda move: steps.done())
+    results["outer"] += rows
+    for title, images, ref in grids:
+        path = _grid_path(settings.out, "outer", title)
+        report.image_grid(images, ref, path, title)
+        results["images"].append({"scene": scene.name, "pose": pose, "scale": outer.SAMPLE_SCALE, "path": str(path.relative_to(settings.out)),
+                                  "table": "outer"})
+
+
+def _streams(sampler, scene: BenchScene, settings: Settings, results: dict) -> list[Camera]:
+    cameras = bench_path(scene.data, scene.poses, settings.fps, settings.path_seconds)
+    bandwidth, server = stream_cost.measure(sampler, cameras, settings.width, settings.height, settings.scales, settings.path_spp,
+                                            settings.fps, settings.interpolated, settings.codec)
+    extra = {"scene": scene.name, "frames": len(cameras), "fps": settings.fps}
+    results["bandwidth"] += [{**extra, **r, "kbit_per_s": 8 * r["bytes_per_s"] / 1000} for r in bandwidth]
+    results["server"] += [{**extra, **r} for r in server]
+    return cameras
+
+
+def _scene(page, server, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
+    sampler = Sampler(scene.data)
+    try:
+        _quality(page, server, sampler, scene, settings, results, steps)
+        if _wants_outer(scene, settings):
+            _outer(page, server, sampler, scene, settings, results, steps)
+        steps.doing(f"{scene.name}: bandwidth and server cost over the camera path")
+        cameras = _streams(sampler, scene, settings, results)
+        steps.done(f"{scene.name}: client cost")
+        camera = scene.poses[next(iter(scene.poses))].with_aspect(settings.width / settings.height)
+        results["client"] += client_cost.measure(page, server, scene.name, settings.width, settings.height,
+                                                 settings.client_frames, settings.client_rounds, camera=camera.model_dump())
+        steps.done(f"{scene.name}: latency over WebRTC")
+        picks = cameras[:: max(1, len(cameras) // settings.latency_poses)][: settings.latency_poses]
+        results["latency"].append(latency.measure(page, server, scene.name, settings.width, settings.height,
+                                                  settings.latency_scale, picks))
+        steps.done()
+    finally:
+        del sampler
+        gc.collect()
+
+
+@contextmanager
+def _browser():
+    with tempfile.TemporaryDirectory(prefix="srssis-bench-") as profile, chromium(Path(profile)) as context:
+        yield context.new_page()
+
+
+def run(settings: Settings, console: Console | None = None) -> dict:
+    """Measure everything the settings ask for; write the report; return the results."""
+    console = console or Console(stderr=True)
+    scenes = [bench_scene(arg, settings) for arg in settings.scenes]
+    settings.out.mkdir(parents=True, exist_ok=True)
+    results = {"settings": {**{k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()}},
+               "quality": [], "references": [], "outer": [], "bandwidth": [], "server": [], "client": [], "latency": [],
+               "images": [], "notes": []}
+    t0 = time.monotonic()
+    columns = (TextColumn("[bold]bench[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("{task.description}"))
+    with _browser() as page, Progress(*columns, console=console) as progress:
+        steps = Steps(progress, _step_count(scenes, settings))
+        for scene in scenes:
+            with serving(default_scene=scene.arg) as server:
+                if "machine" not in results:
+                    page.goto(server + "/api/health")
+                    results["machine"], results["versions"] = _machine(page), _versions(page)
+                _scene(page, server, scene, settings, results, steps)
+    results["settings"]["seconds"] = round(time.monotonic() - t0, 1)
+    report.write_report(results, settings.out)
+    return results
