@@ -272,6 +272,9 @@ class App {
 
   setCamera(state) {
     applyCameraState(this.camera, state);
+    // OrbitControls turns the camera to its target with camera.up every frame: the camera's own
+    // up keeps a rolled pose rolled (with the world's up, the roll would be lost on the next frame)
+    this.camera.up.set(0, 1, 0).applyQuaternion(this.camera.quaternion);
     const [w, h] = this.size();
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
