@@ -142,6 +142,10 @@ def bench(
     settings = Settings.quick_defaults(list(scene), out, **common) if quick else Settings(scenes=list(scene), out=out, **common)
     results = run(settings, err)
     err.print(f"wrote {out}/report.md ({len(results['quality'])} quality rows, {results['settings']['seconds']:.0f} s)")
+    for failure in results["errors"]:
+        err.print(f"[red]not measured[/]: {failure['table']} of {failure['scene']}: {failure['error']}")
+    if results["errors"]:
+        raise typer.Exit(1)
 
 
 @app.command()

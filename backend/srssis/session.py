@@ -308,9 +308,12 @@ class LiveSession:
             if task is not None and task is not asyncio.current_task():
                 task.cancel()
         self.sample = None
+        # what it got to, for the rare session that connects and never delivers a frame
+        reached = (f"{time.monotonic() - self.started:.1f} s; connection {self.pc.connectionState}, channel "
+                   f"{self.channel.readyState if self.channel else 'none'}, pose {'received' if self.pose else 'never received'}")
         await self.pc.close()
         self.manager.sessions.pop(self.id, None)
-        log.info("session %s closed after %d frames", self.id, self.frames_sent)
+        log.info("session %s closed after %d frames (%s)", self.id, self.frames_sent, reached)
 
 
 class SessionManager:

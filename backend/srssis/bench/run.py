@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import gc
 import json
+import logging
 import math
 import os
 import platform
@@ -30,6 +31,24 @@ from .harness import chromium, serving
 from .path import bench_path
 
 ROOT = Path(__file__).resolve().parents[3]
+log = logging.getLogger(__name__)
+
+NOTES = [
+    "Every method of a view is given the same sample: camera, seed, spp and pixel count; every image is shown with the "
+    "same tone mapping (exposure × ACES (Narkowicz) then sRGB) and judged against the same reference.",
+    "srssis and its variants are the client's own shader in headless Chromium (SwiftShader WebGL2); samples reach it "
+    "through the live session's H.264 encoder (CRF 4, capped at 1.5 Mbit/s, the frame sent as a keyframe, as a resting "
+    "view is) and libavcodec's decoder. The radiance baselines go through the same codec.",
+    "srssis (direct estimate): irradiance from a Mitsuba integrator whose first bounce is a white Lambertian "
+    "(srssis.direct) instead of eq. 4's ratio (L − Le) / albedo; bilinear irradiance: the NumPy twin at pixel centres, "
+    "no edge-stopping.",
+    "FSR 1 EASU radiance: EASU then RCAS (sharpness 0.2 stops) re-implemented in NumPy from AMD FidelityFX Super "
+    "Resolution 1.0 (ffx_fsr1.h, MIT licence, © Advanced Micro Devices, Inc.): srssis.bench.upscale.",
+    "native pixel streaming renders every display pixel at the samples' spp: it costs the server the Table 5 native "
+    "frame time and the network the Table 4 native bandwidth.",
+    "Client cost is measured on SwiftShader, which runs shaders on the CPU: per-pixel shading cost dominates there, "
+    "unlike on a GPU, so its ratios say little about a real thin client's GPU.",
+]
 
 
 @dataclass
@@ -221,34 +240,51 @@ def _outer(page, server, sampler, scene: BenchScene, settings: Settings, results
                                   "table": "outer"})
 
 
-def _streams(sampler, scene: BenchScene, settings: Settings, results: dict) -> list[Camera]:
-    cameras = bench_path(scene.data, scene.poses, settings.fps, settings.path_seconds)
+def _streams(sampler, scene: BenchScene, cameras: list[Camera], settings: Settings, results: dict) -> None:
     bandwidth, server = stream_cost.measure(sampler, cameras, settings.width, settings.height, settings.scales, settings.path_spp,
                                             settings.fps, settings.interpolated, settings.codec)
     extra = {"scene": scene.name, "frames": len(cameras), "fps": settings.fps}
     results["bandwidth"] += [{**extra, **r, "kbit_per_s": 8 * r["bytes_per_s"] / 1000} for r in bandwidth]
     results["server"] += [{**extra, **r} for r in server]
-    return cameras
 
 
-def _scene(page, server, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
-    sampler = Sampler(scene.data)
+def _attempt(results: dict, what: str, scene: BenchScene, measure) -> None:
+    """One table's measurement of one scene; a failure is reported (errors, notes), not fatal:
+    the other tables and scenes are still measured."""
     try:
-        _quality(page, server, sampler, scene, settings, results, steps)
+        measure()
+    except Exception as exc:  # noqa: BLE001 - whatever broke, the rest of the run is still worth having
+        log.exception("bench: %s of %s failed", what, scene.name)
+        message = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+        results["errors"].append({"scene": scene.name, "table": what, "error": message})
+        results["notes"].append(f"{what} of {scene.name} was not measured: {message}")
+
+
+def _scene(context, server, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
+    sampler = Sampler(scene.data)
+    # a fresh tab per scene: a long-lived one piles up WebGL contexts and media players
+    page = context.new_page()
+    try:
+        _attempt(results, "quality", scene, lambda: _quality(page, server, sampler, scene, settings, results, steps))
         if _wants_outer(scene, settings):
-            _outer(page, server, sampler, scene, settings, results, steps)
+            _attempt(results, "outer filter", scene, lambda: _outer(page, server, sampler, scene, settings, results, steps))
         steps.doing(f"{scene.name}: bandwidth and server cost over the camera path")
-        cameras = _streams(sampler, scene, settings, results)
+        cameras = bench_path(scene.data, scene.poses, settings.fps, settings.path_seconds)
+        _attempt(results, "bandwidth and server cost", scene, lambda: _streams(sampler, scene, cameras, settings, results))
         steps.done(f"{scene.name}: client cost")
         camera = scene.poses[next(iter(scene.poses))].with_aspect(settings.width / settings.height)
-        results["client"] += client_cost.measure(page, server, scene.name, settings.width, settings.height,
-                                                 settings.client_frames, settings.client_rounds, camera=camera.model_dump())
+        _attempt(results, "client cost", scene, lambda: results["client"].extend(client_cost.measure(
+            page, server, scene.name, settings.width, settings.height, settings.client_frames, settings.client_rounds,
+            camera=camera.model_dump())))
         steps.done(f"{scene.name}: latency over WebRTC")
         picks = cameras[:: max(1, len(cameras) // settings.latency_poses)][: settings.latency_poses]
-        results["latency"].append(latency.measure(page, server, scene.name, settings.width, settings.height,
-                                                  settings.latency_scale, picks))
+        page.close()
+        page = context.new_page()
+        _attempt(results, "latency", scene, lambda: results["latency"].append(latency.measure(
+            page, server, scene.name, settings.width, settings.height, settings.latency_scale, picks)))
         steps.done()
     finally:
+        page.close()
         del sampler
         gc.collect()
 
@@ -256,7 +292,7 @@ def _scene(page, server, scene: BenchScene, settings: Settings, results: dict, s
 @contextmanager
 def _browser():
     with tempfile.TemporaryDirectory(prefix="srssis-bench-") as profile, chromium(Path(profile)) as context:
-        yield context.new_page()
+        yield context
 
 
 def run(settings: Settings, console: Console | None = None) -> dict:
@@ -266,17 +302,19 @@ def run(settings: Settings, console: Console | None = None) -> dict:
     settings.out.mkdir(parents=True, exist_ok=True)
     results = {"settings": {**{k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()}},
                "quality": [], "references": [], "outer": [], "bandwidth": [], "server": [], "client": [], "latency": [],
-               "images": [], "notes": []}
+               "images": [], "errors": [], "notes": list(NOTES)}
     t0 = time.monotonic()
     columns = (TextColumn("[bold]bench[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("{task.description}"))
-    with _browser() as page, Progress(*columns, console=console) as progress:
+    with _browser() as context, Progress(*columns, console=console) as progress:
         steps = Steps(progress, _step_count(scenes, settings))
         for scene in scenes:
             with serving(default_scene=scene.arg) as server:
                 if "machine" not in results:
+                    page = context.new_page()
                     page.goto(server + "/api/health")
                     results["machine"], results["versions"] = _machine(page), _versions(page)
-                _scene(page, server, scene, settings, results, steps)
+                    page.close()
+                _scene(context, server, scene, settings, results, steps)
     results["settings"]["seconds"] = round(time.monotonic() - t0, 1)
     report.write_report(results, settings.out)
     return results
