@@ -125,3 +125,28 @@ def test_camera_file_with_named_pose(tmp_path):
     assert proc.returncode == 0, proc.stderr
     meta = json.loads((tmp_path / "o" / "meta.json").read_text())
     assert meta["camera"]["aspect"] == pytest.approx(16 / 12)  # the render's resolution decides
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--scene", "nowhere"], "unknown scene"),
+        (["--scene", ROOT / "examples/courtyard.glb"], "no poses"),
+        (["--scene", ROOT / "examples/courtyard.glb", "--poses", "{bad pose}"], "pose 'a' is not a camera"),
+        (["--scene", ROOT / "examples/courtyard.glb", "--poses", "{broken}"], "not valid JSON"),
+        (["--scales", "2,x"], "--scales"),
+        (["--scales", "0.5"], "--scales"),
+        (["--width", 5], "width"),
+    ],
+)
+def test_bench_refuses_bad_arguments_before_it_starts(tmp_path, args, needle):
+    files = {"{bad pose}": _camera_file(tmp_path, json.dumps({"a": {"eye": [1, 2, 3]}}), "bad.json"),
+             "{broken}": _camera_file(tmp_path, "{not json", "broken.json")}
+    proc = run("bench", "--quick", *[files.get(a, a) for a in args], "--out", tmp_path / "out", timeout=60)
+    assert proc.returncode == 2
+    lines = [l for l in proc.stderr.splitlines() if l.strip() and not l.startswith("INFO")]
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert not (tmp_path / "out" / "report.md").exists()
