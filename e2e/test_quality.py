@@ -33,13 +33,13 @@ def test_cornell_x2_against_a_converged_reference(page, server):
 
 def test_outer_filter_helps_after_a_1m_lateral_move(page, server):
     size, scale = 200, 2
-    start = _view("room", size).aspect_camera
-    moved = _view("room", size, outer.MOVES["1 m lateral"](start))
-    sampler = Sampler(moved.path)
-    quality.open_view(page, server, moved)
-    sample = quality.render_sample(sampler, moved, start.with_aspect(1.0), size // scale, size // scale, 1024, quality.SAMPLE_SEED)
+    present = _view("room", size)
+    sampler = Sampler(present.path)
+    quality.open_view(page, server, present)
+    before = outer.MOVES["1 m lateral"](present.aspect_camera)  # where the sample was taken
+    sample = quality.render_sample(sampler, present, before, size // scale, size // scale, 1024, quality.SAMPLE_SEED)
     message, *_ = quality.streamed_sample(sample, "room", "h264")
-    reference, _ = quality.reference(moved.path, moved.aspect_camera, size, size, 1024)
+    reference, _ = quality.reference(present.path, present.aspect_camera, size, size, 1024)
     on = psnr(quality.show_samples(page, "room", [message], scale=scale, outer=True), reference)
     off = psnr(quality.redraw(page, outer=False), reference)
     print(f"room, 1 m lateral, x2: outer on {on:.2f} dB, off {off:.2f} dB")

@@ -36,11 +36,14 @@ def _yawed(camera: Camera, degrees: float) -> Camera:
     return camera.model_copy(update={"matrixWorld": m.T.ravel().tolist()})
 
 
+# move → where the sample was taken, relative to the present camera that then moved: the present
+# camera is the scene's pose itself (a view a user can have, inside the scene), the sample a step
+# behind it in time (1 m to its left, 1 m in front of it, turned the other way).
 MOVES = {
-    "1 m lateral": lambda c: _translated(c, 1.0, 0.0),
-    "1 m backward": lambda c: _translated(c, 0.0, 1.0),
-    "15° rotation": lambda c: _yawed(c, 15.0),
-    "20° rotation": lambda c: _yawed(c, 20.0),
+    "1 m lateral": lambda c: _translated(c, -1.0, 0.0),
+    "1 m backward": lambda c: _translated(c, 0.0, -1.0),
+    "15° rotation": lambda c: _yawed(c, -15.0),
+    "20° rotation": lambda c: _yawed(c, -20.0),
 }
 
 
@@ -51,17 +54,16 @@ def _masked_psnr(image: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
 def measure(page, server: str, sampler, view: View, spp: int, seed: int, codec_name: str, ref_spp: int,
             ref_spp_max: int, progress=None) -> tuple[list[dict], list[tuple[str, dict, np.ndarray]]]:
     """Rows for every move and configuration, and (title, images, reference) for the image grids."""
-    start = view.aspect_camera.model_copy(update={"fov": PRESENT_FOV})
+    present = replace(view, camera=view.aspect_camera.model_copy(update={"fov": PRESENT_FOV}))
     w, h = math.ceil(view.width / SAMPLE_SCALE), math.ceil(view.height / SAMPLE_SCALE)
     params = Params(outer=True)
     rows, grids = [], []
-    for move, apply in MOVES.items():
-        present = replace(view, camera=apply(start))
-        open_view(page, server, present)
-        page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": SAMPLE_SCALE, "msaa": True, "outer": True})
+    open_view(page, server, present)
+    page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": SAMPLE_SCALE, "msaa": True, "outer": True})
+    for move, sample_pose in MOVES.items():
         images, masks = {}, {}
         for config, sample_fov in CONFIGS.items():
-            camera = start.model_copy(update={"fov": sample_fov}).with_aspect(w / h)
+            camera = sample_pose(present.camera).model_copy(update={"fov": sample_fov}).with_aspect(w / h)
             sample = render_sample(sampler, view, camera, w, h, spp, seed)
             message, received, mapping, _ = streamed_sample(sample, view.scene, codec_name)
             images[(config, True)] = show_samples(page, view.scene, [message], outer=True)

@@ -14,9 +14,13 @@ from ..sampler import Sampler
 from .video import transmit
 
 
+UNCAPPED_BPS = 1_000_000_000  # constant quality alone: a session's cap would clip the streams it compares
+
+
 def _stream(images: list[np.ndarray], fps: float, codec: str) -> float:
-    """Bytes per second of these frames encoded as one stream at fps."""
-    return transmit(images, fps, codec, decode=False).bytes_per_s
+    """Bytes per second of these frames encoded as one stream at fps, at the live encoder's constant
+    quality without its bitrate cap."""
+    return transmit(images, fps, codec, decode=False, bitrate=UNCAPPED_BPS).bytes_per_s
 
 
 def measure(sampler: Sampler, cameras, width: int, height: int, scales, spp: int, fps: float = 30.0,

@@ -23,10 +23,12 @@ class Transmitted:
         return sum(self.bytes_per_frame) / (len(self.bytes_per_frame) / self.fps)
 
 
-def transmit(images: list[np.ndarray], fps: float = 30.0, codec: str = "h264", decode: bool = True) -> Transmitted:
+def transmit(images: list[np.ndarray], fps: float = 30.0, codec: str = "h264", decode: bool = True,
+             bitrate: int | None = None) -> Transmitted:
     """Encode the 8-bit RGB images as one stream at fps (a keyframe first, then as the live encoder
-    decides) and, unless decode is False, decode them again."""
-    encoder = FrameEncoder(codec, frame_rate=fps)
+    decides; capped at `bitrate`, by default the live sessions' cap) and, unless decode is False,
+    decode them again."""
+    encoder = FrameEncoder(codec, bitrate=bitrate, frame_rate=fps)
     decoder = av.CodecContext.create(codec, "r") if decode else None
     frames, sizes = [], []
     for k, image in enumerate(images):
