@@ -104,6 +104,6 @@ def test_report_with_plots_and_grids(bench):
     for image in results["images"]:
         assert f"]({image['path']})" in report
         with Image.open(out / image["path"]) as grid:
-            assert grid.width > 600
+            assert grid.width > 600 and grid.format == "JPEG"
     assert (out / "plots/psnr_vs_scale.png").stat().st_size > 10_000
     assert results["versions"]["mitsuba"] and results["machine"]["webgl_renderer"]

@@ -695,5 +695,7 @@ def image_grid(images: dict[str, np.ndarray], reference: np.ndarray, path: Path,
         picture(col, 1, magma, f"{name}\nPSNR {fmt(psnr(ref, test), 2)} dB · FLIP {fmt(mean, 3)}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=GRID_DPI)
+    # JPEG for .jpg paths: a grid of noisy images is megabytes as PNG; the figures come from the arrays
+    extra = {"pil_kwargs": {"quality": 90}} if path.suffix.lower() in (".jpg", ".jpeg") else {}
+    fig.savefig(path, dpi=GRID_DPI, **extra)
     plt.close(fig)

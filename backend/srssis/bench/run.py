@@ -194,7 +194,7 @@ def _wants_outer(scene: BenchScene, settings: Settings) -> bool:
 
 def _grid_path(out: Path, *parts) -> Path:
     safe = "-".join(str(p).replace(" ", "_").replace("/", "_").replace("°", "deg").replace(",", "") for p in parts)
-    return out / "grids" / f"{safe}.png"
+    return out / "grids" / f"{safe}.jpg"
 
 
 def _quality(page, server, sampler, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
