@@ -1,18 +1,12 @@
 """Client cost (the paper's Table 3): the frame time of the SRSSIS client against an unlit albedo
 rasterizer and three.js's own direct lighting (8 shadowed lights), measured in one page
-(web/bench/client-cost.html) on the same canvas, scene and camera, interleaved in rounds.
-
-    python -m srssis.bench.client_cost --scenes cornell room --size 320x240
-"""
+(web/bench/client-cost.html) on the same canvas, scene and camera, interleaved in rounds;
+`srssis bench` runs it for each scene."""
 
 from __future__ import annotations
 
-import argparse
 import base64
-import json
 import math
-import tempfile
-from pathlib import Path
 from urllib.parse import urlencode
 
 import numpy as np
@@ -77,32 +71,3 @@ def measure(page, server, scene: str, width: int, height: int, frames: int = 20,
 def decode_image(image: dict) -> np.ndarray:
     """window.clientCost.render's readback: 8-bit RGBA, row 0 at the top."""
     return np.frombuffer(base64.b64decode(image["data"]), np.uint8).reshape(image["height"], image["width"], 4)
-
-
-def main(argv=None) -> None:
-    from .harness import chromium, serving
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenes", nargs="+", default=["cornell", "room"])
-    parser.add_argument("--size", default="320x240")
-    parser.add_argument("--frames", type=int, default=20)
-    parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--static-shadows", action="store_true", help="also time the lit client with shadow maps rendered once")
-    parser.add_argument("--json", type=Path, help="write the rows here")
-    args = parser.parse_args(argv)
-    width, height = (int(v) for v in args.size.lower().split("x"))
-    methods = (*DEFAULT_METHODS, "standard_static") if args.static_shadows else DEFAULT_METHODS
-    rows = []
-    with serving() as server, tempfile.TemporaryDirectory() as profile, chromium(Path(profile)) as context:
-        page = context.new_page()
-        for scene in args.scenes:
-            rows += measure(page, server, scene, width, height, args.frames, args.rounds, methods=methods)
-        page.close()
-    for r in rows:
-        print(f"{r['scene']:10s} {r['method']:70s} {r['ms_per_frame']:8.2f} ms (p90 {r['ms_p90']:.2f})  x{r['ratio_to_srssis']:.2f}")
-    if args.json:
-        args.json.write_text(json.dumps(rows, indent=2))
-
-
-if __name__ == "__main__":
-    main()

@@ -170,12 +170,12 @@ def open_view(page, server: str, view: View) -> None:
 
 
 def score(view: View, cases: list[Case], ref: np.ndarray, noise: dict, extra: dict | None = None) -> tuple[list[dict], dict]:
-    """Rows of Table 1 for these cases against this reference, and the FLIP maps by (scale, method)."""
+    """Rows of Table 1 for these cases against this reference, and (mean, map) of FLIP by (scale, method)."""
     rows, maps = [], {}
     for case in cases:
         for method, image in case.images.items():
-            mean_flip, flip_map = flip(ref, image)
-            maps[(case.scale, method)] = flip_map
+            maps[(case.scale, method)] = flip(ref, image)
+            mean_flip = maps[(case.scale, method)][0]
             rows.append({"scene": view.scene, "pose": view.pose, "width": view.width, "height": view.height,
                          "scale": case.scale, "method": method, "psnr": psnr(image, ref),
                          "psnr_corrected": psnr_noise_corrected(image, ref, noise["noise_variance"]),

@@ -630,15 +630,19 @@ def as_display(image: np.ndarray) -> np.ndarray:
     return np.clip(image, 0.0, 1.0)
 
 
-def error_map(reference: np.ndarray, image: np.ndarray) -> tuple[np.ndarray, float]:
-    """LDR FLIP of a display-referred image against the reference: (magma map as uint8 HxWx3, mean)."""
-    import flip_evaluator as flip
+def error_map(reference: np.ndarray, image: np.ndarray, flip: tuple[float, np.ndarray] | None = None) -> tuple[np.ndarray, float]:
+    """LDR FLIP of a display-referred image against the reference: (magma map as uint8 HxWx3, mean).
+    `flip`: the (mean, map) of srssis.metrics.flip when it was already computed."""
+    from matplotlib import colormaps
+
+    from ..metrics import flip as flip_of
 
     ref, test = as_display(reference), as_display(image)
     if ref.shape != test.shape:
         raise ValueError(f"images differ in shape: {ref.shape} vs {test.shape}")
-    magma, mean, _ = flip.evaluate(ref, test, "LDR")
-    return (np.clip(np.asarray(magma, np.float64), 0, 1) * 255 + 0.5).astype(np.uint8), float(mean)
+    mean, values = flip if flip is not None else flip_of(ref, test)
+    magma = colormaps["magma"](np.clip(np.asarray(values, np.float64).reshape(ref.shape[:2]), 0, 1))[..., :3]
+    return (magma * 255 + 0.5).astype(np.uint8), float(mean)
 
 
 def grid_size(n_methods: int, height: int, width: int, title: str = "") -> tuple[float, float]:
@@ -647,10 +651,12 @@ def grid_size(n_methods: int, height: int, width: int, title: str = "") -> tuple
     return PANEL_INCHES * (n_methods + 1), 2 * (panel_h + CAPTION_INCHES) + (TITLE_INCHES if title else 0.0)
 
 
-def image_grid(images: dict[str, np.ndarray], reference: np.ndarray, path: Path, title: str = "") -> None:
+def image_grid(images: dict[str, np.ndarray], reference: np.ndarray, path: Path, title: str = "",
+               flips: dict[str, tuple[float, np.ndarray]] | None = None) -> None:
     """A Fig. 9-like grid PNG: the reference then each method across the top, each method's FLIP
     error map under it, captioned with its name, PSNR and mean FLIP; a FLIP colour bar under the
-    reference. Images are display-referred floats in [0, 1], HxWx3, row 0 at the top."""
+    reference. Images are display-referred floats in [0, 1], HxWx3, row 0 at the top. `flips`:
+    each method's (mean, map) from srssis.metrics.flip, where the caller already has them."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -690,7 +696,7 @@ def image_grid(images: dict[str, np.ndarray], reference: np.ndarray, path: Path,
     bar.tick_params(labelsize=7)
     for col, (name, image) in enumerate(images.items(), start=1):
         test = as_display(image)
-        magma, mean = error_map(ref, test)
+        magma, mean = error_map(ref, test, (flips or {}).get(name))
         picture(col, 0, test, name)
         picture(col, 1, magma, f"{name}\nPSNR {fmt(psnr(ref, test), 2)} dB · FLIP {fmt(mean, 3)}")
     path = Path(path)

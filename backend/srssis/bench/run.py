@@ -214,15 +214,17 @@ def _quality(page, server, sampler, scene: BenchScene, settings: Settings, resul
         steps.doing(f"{scene.name} {pose}: native pixel stream")
         cases.append(quality.native_case(sampler, view, settings.sample_spp, settings.seed, settings.codec))
         steps.done(f"{scene.name} {pose}: references")
-        rows, ref, noise, _ = quality.judge(view, cases, settings.ref_spp, settings.ref_spp_max,
+        rows, ref, noise, flips = quality.judge(view, cases, settings.ref_spp, settings.ref_spp_max,
                                             extra={"sample_spp": settings.sample_spp}, sampler=sampler)
         results["quality"] += rows
         results["references"].append({"scene": scene.name, "pose": pose, "width": view.width, "height": view.height,
                                       "spp": noise["spp"], "ceiling": noise["ceiling"], "margin_met": noise["margin_met"]})
-        native = cases[-1].images
+        native = cases[-1]
         for case in cases[:-1]:
             path = _grid_path(settings.out, scene.name, pose, f"x{case.scale:g}")
-            report.image_grid({**case.images, **native}, ref, path, f"{scene.name} ({pose}), ×{case.scale:g}")
+            shown = {**case.images, **native.images}
+            known = {m: flips[(case.scale, m)] for m in case.images} | {m: flips[(native.scale, m)] for m in native.images}
+            report.image_grid(shown, ref, path, f"{scene.name} ({pose}), ×{case.scale:g}", known)
             results["images"].append({"scene": scene.name, "pose": pose, "scale": case.scale, "path": str(path.relative_to(settings.out))})
         steps.done()
 
