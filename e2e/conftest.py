@@ -40,6 +40,13 @@ def running_server(log_path: Path, *args: str):
         proc.wait(timeout=20)
 
 
+def pytest_collection_modifyitems(config, items):
+    here = Path(__file__).parent
+    for item in items:
+        if here in Path(item.fspath).parents:
+            item.add_marker(pytest.mark.browser)
+
+
 @pytest.fixture(scope="session")
 def server(tmp_path_factory):
     with running_server(tmp_path_factory.mktemp("server") / "serve.log") as url:

@@ -13,7 +13,7 @@ from PIL import Image
 
 from srssis.bench import quality
 
-ROOT = Path(__file__).resolve().parents[1]
+from srssis.paths import ROOT
 SCALES = (2.0, 3.0, 4.0, 6.0)
 MAGNIFIED = (quality.SRSSIS, quality.NO_MSAA, quality.DIRECT, quality.BILINEAR, quality.BICUBIC, quality.EASU)
 

@@ -7,8 +7,8 @@ import pytest
 
 from srssis.bench.client import open_client
 from srssis.camera import Camera
-from srssis.gltf import load_gltf
-from srssis.scenes import registry
+from srssis.scene.gltf import load_gltf
+from srssis.scene import registry
 
 
 def _shown(page) -> Camera:

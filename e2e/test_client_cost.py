@@ -9,7 +9,7 @@ import pytest
 
 from srssis.bench.client import floats, open_client, read_pixels
 from srssis.bench.client_cost import DEFAULT_METHODS, METHODS, decode_image, measure
-from srssis.display import srgb8
+from srssis.stream.display import srgb8
 
 SCENE = "cornell"
 W, H = 160, 120

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from srssis.bench.client import open_client, read_sample_buffers, sample_message
-from srssis.gltf import load_gltf
-from srssis.sampler import Sampler
-from srssis.scenes import registry
+from srssis.scene.gltf import load_gltf
+from srssis.render.sampler import Sampler
+from srssis.scene import registry
 
 
 def _non_silhouette(depth: np.ndarray, normal: np.ndarray) -> np.ndarray:

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from srssis import codec
+from srssis.stream import codec
 from srssis.bench.client import floats, read_pixels
 from srssis.camera import Camera
-from srssis.gltf import load_gltf
-from srssis.scenes import registry
+from srssis.scene.gltf import load_gltf
+from srssis.scene import registry
 
 W, H, SCALE = 192, 144, 4
 

@@ -1,12 +1,12 @@
 """Quality of the real client against converged Mitsuba references (cached on disk, see
-srssis.references): the shader in headless Chromium, samples through the real H.264 codec, the
+srssis.bench.references): the shader in headless Chromium, samples through the real H.264 codec, the
 shared display transform."""
 
 from srssis.bench import outer, quality
-from srssis.gltf import load_gltf
-from srssis.metrics import psnr
-from srssis.sampler import Sampler
-from srssis.scenes import registry
+from srssis.scene.gltf import load_gltf
+from srssis.bench.metrics import psnr
+from srssis.render.sampler import Sampler
+from srssis.scene import registry
 
 
 def _view(scene: str, size: int, camera=None) -> quality.View:

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from srssis.camera import Camera, project
-from srssis.gltf import load_gltf
-from srssis.scenes import registry
+from srssis.scene.gltf import load_gltf
+from srssis.scene import registry
 
 
 def _inspect(page, server, scene):

@@ -1,17 +1,17 @@
-"""The shader against its NumPy twin (srssis.superres) on fixed inputs: a textured scene, two
+"""The shader against its NumPy twin (srssis.twin.superres) on fixed inputs: a textured scene, two
 real Mitsuba samples from two cameras, and a present camera that moved past both."""
 
 import numpy as np
 import pytest
 
 from srssis.bench.client import open_client, read_buffer, read_pixels, read_sample_buffers, sample_message
-from srssis import codec
+from srssis.stream import codec
 from srssis.camera import Camera
-from srssis.display import to_display
-from srssis.gltf import load_gltf
-from srssis.sampler import Sampler
-from srssis.scenes import registry
-from srssis.superres import INNER, OUTER, Params, SampleFrame, ViewBuffers, blend_samples
+from srssis.stream.display import to_display
+from srssis.scene.gltf import load_gltf
+from srssis.render.sampler import Sampler
+from srssis.scene import registry
+from srssis.twin.superres import INNER, OUTER, Params, SampleFrame, ViewBuffers, blend_samples
 
 W, H, SCALE = 160, 120, 2
 SCENE = "room"
@@ -86,7 +86,7 @@ def test_shader_matches_numpy_twin(loaded, outer, interpolate):
 
 
 def test_albedo_and_filter_views(loaded):
-    from srssis.display import srgb8
+    from srssis.stream.display import srgb8
 
     page = loaded
     page.evaluate("() => window.srssis.setOptions({view: 'albedo', outer: true})")

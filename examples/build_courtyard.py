@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from srssis.scenes import primitives as P
-from srssis.scenes.gltf_builder import GltfBuilder
+from srssis.scene.builders import primitives as P
+from srssis.scene.builders.gltf_builder import GltfBuilder
 
 HERE = Path(__file__).parent
 POSES = {

@@ -29,7 +29,7 @@ export class LiveSampleSource {
     this.state = 'new';
   }
 
-  // The server offers (video track + data channel) and the browser answers: see srssis.session.
+  // The server offers (video track + data channel) and the browser answers: see srssis.serve.session.
   async connect() {
     const response = await fetch('/api/session', {
       method: 'POST',

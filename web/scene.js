@@ -12,7 +12,7 @@ export async function loadScene(url) {
   return { gltf, scene, poses: posesOf(gltf), info: describe(gltf) };
 }
 
-// glTF cameras are the scene's named poses, as on the server (srssis.gltf).
+// glTF cameras are the scene's named poses, as on the server (srssis.scene.gltf).
 function posesOf(gltf) {
   const poses = {};
   for (const camera of gltf.cameras) {

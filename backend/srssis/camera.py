@@ -9,9 +9,9 @@ from typing import Annotated
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from . import shared
+from srssis import conventions
 
-_PROPS = shared.camera_schema()["properties"]
+_PROPS = conventions.camera_schema()["properties"]
 
 
 def _bounds(name: str) -> dict:

@@ -14,9 +14,9 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from . import SrssisError
-from .camera import Camera
-from .scenes import registry
+from srssis import SrssisError
+from srssis.camera import Camera
+from srssis.scene import registry
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="SRSSIS-web: super-resolution screen-space irradiance sampling.")
@@ -90,9 +90,9 @@ def render(
     out: Path = typer.Option(..., help="Output folder."),
 ) -> None:
     """Render one sample frame: radiance, irradiance (eq. 4), its 8-bit encoding, albedo, depth, normal."""
-    from .gltf import load_gltf
-    from .sample_io import write_sample
-    from .sampler import Sampler, check_resolution, pass_plan
+    from srssis.scene.gltf import load_gltf
+    from srssis.stream.sample_io import write_sample
+    from srssis.render.sampler import Sampler, check_resolution, pass_plan
 
     check_resolution(width, height, spp)
     scene_data = load_gltf(registry.resolve(scene))
@@ -132,7 +132,7 @@ def bench(
     out: Path = typer.Option(Path("bench-out"), help="Where report.md, results.json, plots and grids go."),
 ) -> None:
     """The paper's Tables 1–5 and latency, every method beside its baselines, on one machine."""
-    from .bench.run import Settings, run
+    from srssis.bench.run import Settings, run
 
     for name in scene:
         registry.resolve(name)
@@ -160,7 +160,7 @@ def serve(
     """Serve the web client, the scenes and the JSON API."""
     import uvicorn
 
-    from .api import create_app
+    from srssis.serve.app import create_app
 
     hosts = [h.strip() for h in ice_hosts.split(",") if h.strip()] if ice_hosts is not None else None
     app_ = create_app(default_scene=scene, ice_hosts=hosts, max_sessions=max_sessions)

@@ -8,7 +8,7 @@ import io
 import numpy as np
 from PIL import Image
 
-from srssis.sample_io import encode_sample, sample_meta
+from srssis.stream.sample_io import encode_sample, sample_meta
 
 
 def open_client(page, server, scene="cornell", width=160, height=120, **query):

@@ -32,7 +32,7 @@ def serving(default_scene: str = "cornell", ice_hosts: tuple[str, ...] = ("127.0
     sessions offer the given host candidates (loopback by default)."""
     import uvicorn
 
-    from ..api import create_app
+    from srssis.serve.app import create_app
 
     port = free_port()
     server = uvicorn.Server(uvicorn.Config(create_app(default_scene, ice_hosts=list(ice_hosts)), host="127.0.0.1", port=port, log_level="warning"))

@@ -9,8 +9,8 @@ import time
 
 import numpy as np
 
-from ..camera import Camera
-from .client import open_client
+from srssis.camera import Camera
+from srssis.bench.client import open_client
 
 # A frame for a pose sent at or after t0 is on screen (robust to the page replacing its session).
 SHOWN = """(t0) => { const a = window.srssis.app, m = a.lastFrameMessage;

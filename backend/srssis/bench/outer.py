@@ -10,10 +10,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..camera import Camera
-from ..metrics import mse, psnr, psnr_from_mse
-from ..superres import OUTER, Params, filter_sample, seen_by_sample
-from .quality import View, adequate_reference, open_view, redraw, render_sample, sample_frame, show_samples, streamed_sample, view_buffers
+from srssis.camera import Camera
+from srssis.bench.metrics import mse, psnr, psnr_from_mse
+from srssis.twin.superres import OUTER, Params, filter_sample, seen_by_sample
+from srssis.bench.quality import View, adequate_reference, open_view, redraw, render_sample, sample_frame, show_samples, streamed_sample, view_buffers
 
 SAMPLE_SCALE = 2  # the sample has half the present resolution, as in the paper
 PRESENT_FOV = 60.0

@@ -1,12 +1,12 @@
-"""A scene's bench camera path (glTF extras, see srssis.scenes.gltf_builder.set_camera_path) as
+"""A scene's bench camera path (glTF extras, see srssis.scene.builders.gltf_builder.set_camera_path) as
 camera states at a display frame rate."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..camera import Camera
-from ..gltf import Scene
+from srssis.camera import Camera
+from srssis.scene.gltf import Scene
 
 
 def _blend_rotation(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:

@@ -6,7 +6,7 @@ transform.
 Methods, per magnification s (sample w/s × h/s):
 - srssis: the client's shader (MSAA 4×) on the eq. 4 irradiance;
 - srssis (no MSAA): the same shader, one sample per pixel;
-- srssis (direct estimate): the shader on irradiance estimated without the ratio (srssis.direct);
+- srssis (direct estimate): the shader on irradiance estimated without the ratio (srssis.render.direct);
 - bilinear irradiance: the NumPy twin's bilinear irradiance upsampling (no edge-stopping) on the
   client's own G-buffer at pixel centres;
 - bicubic radiance / FSR 1 EASU radiance: the sample's low-resolution radiance, tone-mapped,
@@ -22,17 +22,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import codec
-from ..camera import Camera
-from ..display import to_display
-from ..metrics import flip, psnr, psnr_noise_corrected, ssim
-from ..references import CEILING_SEEDS, cached_spp, noise_ceiling, reference_radiance, reference_sample
-from ..sample_io import encode_sample
-from ..sampler import Sample, Sampler
-from ..superres import SampleFrame, ViewBuffers, bilinear_irradiance
-from . import upscale
-from .client import open_client, read_buffer, read_pixels, sample_message
-from .video import transmit
+from srssis.stream import codec
+from srssis.camera import Camera
+from srssis.stream.display import to_display
+from srssis.bench.metrics import flip, psnr, psnr_noise_corrected, ssim
+from srssis.bench.references import CEILING_SEEDS, cached_spp, noise_ceiling, reference_radiance, reference_sample
+from srssis.stream.sample_io import encode_sample
+from srssis.render.sampler import Sample, Sampler
+from srssis.twin.superres import SampleFrame, ViewBuffers, bilinear_irradiance
+from srssis.bench import upscale
+from srssis.bench.client import open_client, read_buffer, read_pixels, sample_message
+from srssis.bench.video import transmit
 
 SAMPLE_SEED = 11  # far from the references' seeds: a sample never repeats a reference's paths
 CEILING_MARGIN_DB = 6.0  # a reference's ceiling stands this far above the best figure it judges

@@ -632,10 +632,10 @@ def as_display(image: np.ndarray) -> np.ndarray:
 
 def error_map(reference: np.ndarray, image: np.ndarray, flip: tuple[float, np.ndarray] | None = None) -> tuple[np.ndarray, float]:
     """LDR FLIP of a display-referred image against the reference: (magma map as uint8 HxWx3, mean).
-    `flip`: the (mean, map) of srssis.metrics.flip when it was already computed."""
+    `flip`: the (mean, map) of srssis.bench.metrics.flip when it was already computed."""
     from matplotlib import colormaps
 
-    from ..metrics import flip as flip_of
+    from srssis.bench.metrics import flip as flip_of
 
     ref, test = as_display(reference), as_display(image)
     if ref.shape != test.shape:
@@ -656,14 +656,14 @@ def image_grid(images: dict[str, np.ndarray], reference: np.ndarray, path: Path,
     """A Fig. 9-like grid PNG: the reference then each method across the top, each method's FLIP
     error map under it, captioned with its name, PSNR and mean FLIP; a FLIP colour bar under the
     reference. Images are display-referred floats in [0, 1], HxWx3, row 0 at the top. `flips`:
-    each method's (mean, map) from srssis.metrics.flip, where the caller already has them."""
+    each method's (mean, map) from srssis.bench.metrics.flip, where the caller already has them."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib import cm, colors
 
-    from ..metrics import psnr
+    from srssis.bench.metrics import psnr
 
     ref = as_display(reference)
     h, w = ref.shape[:2]

@@ -21,16 +21,16 @@ from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from .. import SrssisError, __version__
-from ..camera import Camera
-from ..gltf import load_gltf
-from ..sampler import Sampler
-from ..scenes import registry
-from . import client_cost, latency, outer, quality, report, stream_cost
-from .harness import chromium, serving
-from .path import bench_path
+from srssis import SrssisError, __version__
+from srssis.camera import Camera
+from srssis.scene.gltf import load_gltf
+from srssis.render.sampler import Sampler
+from srssis.scene import registry
+from srssis.bench import client_cost, latency, outer, quality, report, stream_cost
+from srssis.bench.harness import chromium, serving
+from srssis.bench.path import bench_path
+from srssis import paths
 
-ROOT = Path(__file__).resolve().parents[3]
 log = logging.getLogger(__name__)
 
 NOTES = [
@@ -40,7 +40,7 @@ NOTES = [
     "through the live session's H.264 encoder (CRF 4, capped at 1.5 Mbit/s, the frame sent as a keyframe, as a resting "
     "view is) and libavcodec's decoder. The radiance baselines go through the same codec.",
     "srssis (direct estimate): irradiance from a Mitsuba integrator whose first bounce is a white Lambertian "
-    "(srssis.direct) instead of eq. 4's ratio (L − Le) / albedo; bilinear irradiance: the NumPy twin at pixel centres, "
+    "(srssis.render.direct) instead of eq. 4's ratio (L − Le) / albedo; bilinear irradiance: the NumPy twin at pixel centres, "
     "no edge-stopping.",
     "FSR 1 EASU radiance: EASU then RCAS (sharpness 0.2 stops) re-implemented in NumPy from AMD FidelityFX Super "
     "Resolution 1.0 (ffx_fsr1.h, MIT licence, © Advanced Micro Devices, Inc.): srssis.bench.upscale.",
@@ -146,10 +146,10 @@ def bench_scene(arg: str, settings: Settings) -> BenchScene:
 # --- the run -----------------------------------------------------------------------------------
 
 def _versions(page) -> dict:
-    from ..variant import mitsuba, select_variant
+    from srssis.render.variant import mitsuba, select_variant
 
     packages = ["mitsuba", "drjit", "numpy", "av", "aiortc", "scikit-image", "flip-evaluator", "playwright"]
-    three = json.loads((ROOT / "node_modules" / "three" / "package.json").read_text())["version"]
+    three = json.loads((paths.NODE_MODULES / "three" / "package.json").read_text())["version"]
     return {"srssis": __version__, "python": platform.python_version(), "variant": select_variant(),
             "mitsuba": mitsuba().__version__, "three": three, "chromium": page.evaluate("() => navigator.userAgent"),
             **{p: metadata.version(p) for p in packages}}
@@ -200,7 +200,7 @@ def _grid_path(out: Path, *parts) -> Path:
 def _quality(page, server, sampler, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
     direct = None
     if settings.direct:
-        from ..direct import direct_sample
+        from srssis.render.direct import direct_sample
 
         direct = lambda camera, w, h, spp, seed: direct_sample(sampler, camera, w, h, spp, seed)  # noqa: E731
     for pose in scene.poses:

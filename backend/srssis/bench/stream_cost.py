@@ -8,10 +8,10 @@ import math
 
 import numpy as np
 
-from ..display import to_display
-from ..sample_io import encode_sample
-from ..sampler import Sampler
-from .video import transmit
+from srssis.stream.display import to_display
+from srssis.stream.sample_io import encode_sample
+from srssis.render.sampler import Sampler
+from srssis.bench.video import transmit
 
 
 UNCAPPED_BPS = 1_000_000_000  # constant quality alone: a session's cap would clip the streams it compares

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import av
 import numpy as np
 
-from ..stream import _MATRIX, FrameEncoder, with_code
+from srssis.stream.encoder import _MATRIX, FrameEncoder, with_code
 
 
 @dataclass

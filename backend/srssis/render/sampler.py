@@ -1,0 +1,263 @@
+"""The server's sampler: path-traces one low-resolution sample frame of a scene from a camera and
+estimates its screen-space irradiance (paper eq. 4), with progressive refinement of a still view."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from srssis import SrssisError
+
+from srssis import conventions
+from srssis.camera import Camera, sensor_dict, update_sensor
+from srssis.scene.gltf import Scene, load_gltf
+from srssis.scene.to_mitsuba import to_mitsuba
+from srssis.render.variant import mitsuba, select_variant
+
+log = logging.getLogger(__name__)
+
+DEFAULT_MAX_DEPTH = 8
+MAX_DEPTH_RANGE = (1, 64)
+PASS_SPP = 32  # progressive passes of this many paths per pixel keep kernels compiled once
+MAX_SENSORS = 8  # sensors (films) kept per sampler, one per resolution, least recently used dropped
+
+# progress(spp done so far, spp in all): called after every pass; raising from it stops the render.
+Progress = Callable[[int, int], None]
+
+
+def check_resolution(width: int, height: int, spp: int | None = None) -> None:
+    limits = conventions.constants()["limits"]
+    if not (1 <= width <= limits["max_side"] and 1 <= height <= limits["max_side"]):
+        raise SrssisError(f"resolution {width}x{height} is out of range (1..{limits['max_side']} per side)")
+    if width * height > limits["max_pixels"]:
+        raise SrssisError(f"resolution {width}x{height} exceeds {limits['max_pixels']} pixels")
+    if spp is not None and not 1 <= spp <= limits["max_spp"]:
+        raise SrssisError(f"spp {spp} is out of range (1..{limits['max_spp']})")
+
+
+def pass_plan(spp: int, pass_spp: int = PASS_SPP) -> list[int]:
+    """The spp of each progressive pass of an spp-path render: full passes, then the remainder."""
+    return [pass_spp] * (spp // pass_spp) + ([spp % pass_spp] if spp % pass_spp else [])
+
+
+def pass_seed(seed: int, pass_index: int) -> int:
+    """Seed of refinement pass k: pass 0 uses the seed itself, so one pass equals a plain render."""
+    return (seed + pass_index * 0x9E3779B1) & 0xFFFFFFFF
+
+
+def estimate_irradiance(radiance, emission, albedo, hit):
+    """eq. 4, I = (L − Le) / albedo per channel, with where it is undefined made explicit.
+
+    A channel whose albedo is ≈ 0 takes the mean of the pixel's defined channels; a pixel that hit
+    geometry but has no defined channel takes the mean of its defined neighbours; a pixel whose
+    ray missed is 0 and invalid. Returns (irradiance float32 HxWx3, valid bool HxW), never NaN.
+    """
+    eps = conventions.constants()["irradiance"]["albedo_epsilon"]
+    defined = albedo > eps
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(defined, np.maximum(radiance - emission, 0) / np.where(defined, albedo, 1), 0)
+    count = defined.sum(-1, keepdims=True)
+    mean = ratio.sum(-1, keepdims=True) / np.maximum(count, 1)
+    irr = np.where(defined, ratio, mean)
+    valid = count[..., 0] > 0
+    irr = _fill_from_neighbours(irr, valid, hit & ~valid)
+    valid = valid | (hit & (irr.sum(-1) > 0))
+    irr[~valid] = 0
+    return np.nan_to_num(irr, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32), valid
+
+
+def _fill_from_neighbours(irr, valid, holes, iterations: int = 8):
+    if not holes.any():
+        return irr
+    irr, known = irr.copy(), valid.copy()
+    for _ in range(iterations):
+        todo = holes & ~known
+        if not todo.any():
+            break
+        w = np.pad(known.astype(np.float32), 1)
+        v = np.pad(irr * known[..., None], ((1, 1), (1, 1), (0, 0)))
+        h, wd = known.shape
+        wsum = sum(w[dy : dy + h, dx : dx + wd] for dy in range(3) for dx in range(3))
+        vsum = sum(v[dy : dy + h, dx : dx + wd] for dy in range(3) for dx in range(3))
+        fill = todo & (wsum > 0)
+        irr[fill] = vsum[fill] / wsum[fill][:, None]
+        known = known | fill
+    return irr
+
+
+@dataclass
+class Sample:
+    """One sample frame: per-pixel means over `spp` paths (row 0 is the image's top row)."""
+
+    camera: Camera  # as rendered: aspect = width / height
+    width: int
+    height: int
+    spp: int
+    seed: int
+    passes: int
+    radiance: np.ndarray  # (H, W, 3) linear
+    emission: np.ndarray  # (H, W, 3) emitted radiance seen directly (first hit or environment)
+    albedo: np.ndarray  # (H, W, 3) same sub-pixel samples as radiance
+    depth: np.ndarray  # (H, W) view-space depth in metres, 0 where the ray missed
+    normal: np.ndarray  # (H, W, 3) world-space unit shading normal, 0 where the ray missed
+    position: np.ndarray  # (H, W, 3) world-space hit position
+    render_ms: float
+    variant: str = field(default_factory=select_variant)
+    max_depth: int = DEFAULT_MAX_DEPTH  # the radiance integrator's path length limit
+
+    @property
+    def hit(self) -> np.ndarray:
+        return np.linalg.norm(self.normal, axis=-1) > 0.5
+
+    @cached_property
+    def _irradiance(self):
+        return estimate_irradiance(self.radiance, self.emission, self.albedo, self.hit)
+
+    @property
+    def irradiance(self) -> np.ndarray:
+        return self._irradiance[0]
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self._irradiance[1]
+
+
+class Sampler:
+    """Renders sample frames of one scene. Keeps one Mitsuba sensor per resolution and moves it per
+    frame (no scene reload, no kernel recompile for a camera or seed change). `max_depth` is the
+    default path length limit; render() takes another per call (one integrator per limit, one scene)."""
+
+    def __init__(self, scene: Scene | str | Path, max_depth: int = DEFAULT_MAX_DEPTH):
+        self.scene = scene if isinstance(scene, Scene) else load_gltf(scene)
+        self.variant = select_variant()
+        mi = mitsuba()
+        t0 = time.perf_counter()
+        self._mi_scene = to_mitsuba(self.scene)
+        log.info("scene %s: %d triangles loaded into Mitsuba in %.0f ms", self.scene.path.name,
+                 self.scene.triangle_count, 1000 * (time.perf_counter() - t0))
+        self.max_depth = _check_max_depth(max_depth)
+        self._radiance: dict[int, object] = {}
+        self._integrators = {
+            "emission": mi.load_dict({"type": "path", "max_depth": 1}),
+            "albedo": mi.load_dict({"type": "aov", "aovs": "albedo:albedo"}),
+            "gbuffer": mi.load_dict({"type": "aov", "aovs": "normal:sh_normal,position:position"}),  # scalar_rgb only
+        }
+        self._sensors: OrderedDict[tuple[int, int], object] = OrderedDict()
+
+    def _sensor(self, camera: Camera, width: int, height: int):
+        mi = mitsuba()
+        key = (width, height)
+        if key not in self._sensors:
+            while len(self._sensors) >= MAX_SENSORS:
+                self._sensors.popitem(last=False)
+            self._sensors[key] = mi.load_dict(sensor_dict(camera, width, height))
+        else:
+            self._sensors.move_to_end(key)
+            params = mi.traverse(self._sensors[key])
+            update_sensor(params, camera, width, height, prefix="")
+        return self._sensors[key]
+
+    def _integrator(self, name: str, max_depth: int):
+        if name != "radiance":
+            return self._integrators[name]
+        if max_depth not in self._radiance:
+            self._radiance[max_depth] = mitsuba().load_dict({"type": "path", "max_depth": max_depth})
+        return self._radiance[max_depth]
+
+    def _render(self, name: str, sensor, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH) -> np.ndarray:
+        mi = mitsuba()
+        image = mi.render(self._mi_scene, sensor=sensor, integrator=self._integrator(name, max_depth), spp=spp, seed=seed)
+        return np.array(image, dtype=np.float32)
+
+    def _gbuffer(self, camera: Camera, width: int, height: int, seed: int):
+        """World normal, position and hit mask of the ray through each pixel's centre, as a
+        rasterizer's G-buffer sees it (no blending across silhouettes); normals face the camera."""
+        mi = mitsuba()
+        sensor = self._sensor(camera, width, height)
+        if self.variant.startswith("scalar"):  # no vectorised rays: one jittered path per pixel instead
+            g = self._render("gbuffer", sensor, 1, seed)
+            normal, position = g[..., 0:3], g[..., 3:6]
+            length = np.linalg.norm(normal, axis=-1, keepdims=True)
+            return normal / np.maximum(length, 1e-12), position, length[..., 0] > 0.5
+        import drjit as dr
+
+        index = dr.arange(mi.UInt32, width * height)
+        film = mi.Point2f((mi.Float(index % width) + 0.5) / width, (mi.Float(index // width) + 0.5) / height)
+        ray, _ = sensor.sample_ray(0.0, 0.5, film, mi.Point2f(0.5, 0.5))
+        si = self._mi_scene.ray_intersect(ray)
+        shape = (height, width, 3)
+        normal = np.array(si.sh_frame.n, dtype=np.float64).T.reshape(shape)
+        position = np.array(si.p, dtype=np.float64).T.reshape(shape)
+        direction = np.array(ray.d, dtype=np.float64).T.reshape(shape)
+        normal *= np.where((normal * direction).sum(-1, keepdims=True) > 0, -1.0, 1.0)
+        return normal, position, np.array(si.is_valid()).reshape(height, width)
+
+    def _pass(self, camera: Camera, width: int, height: int, spp: int, seed: int, max_depth: int) -> dict:
+        sensor = self._sensor(camera, width, height)
+        # Same seed and spp: albedo averages exactly the sub-pixel rays that radiance did, so their
+        # ratio is right at texture and silhouette edges.
+        return {name: self._render(name, sensor, spp, seed, max_depth) for name in ("radiance", "emission", "albedo")}
+
+    def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0, max_depth: int | None = None) -> Sample:
+        check_resolution(width, height, spp)
+        max_depth = self.max_depth if max_depth is None else _check_max_depth(max_depth)
+        camera = camera.with_aspect(width / height)
+        t0 = time.perf_counter()
+        buffers = self._pass(camera, width, height, spp, seed, max_depth)
+        normal, position, hit = self._gbuffer(camera, width, height, seed)
+        normal = np.where(hit[..., None], normal, 0).astype(np.float32)
+        depth = np.where(hit, (position - camera.position) @ camera.forward, 0).astype(np.float32)
+        return Sample(camera=camera, width=width, height=height, spp=spp, seed=seed, passes=1,
+                      depth=depth, normal=normal, position=position.astype(np.float32),
+                      render_ms=1000 * (time.perf_counter() - t0), variant=self.variant, max_depth=max_depth, **buffers)
+
+    def refine(self, sample: Sample, spp: int) -> Sample:
+        """Progressive accumulation: spp more paths per pixel for the same camera and resolution."""
+        check_resolution(sample.width, sample.height, spp)
+        t0 = time.perf_counter()
+        new = self._pass(sample.camera, sample.width, sample.height, spp, pass_seed(sample.seed, sample.passes), sample.max_depth)
+        total = sample.spp + spp
+        mixed = {k: (getattr(sample, k) * sample.spp + new[k] * spp) / total for k in new}
+        return replace(sample, spp=total, passes=sample.passes + 1,
+                       render_ms=sample.render_ms + 1000 * (time.perf_counter() - t0), **mixed)
+
+    def render_progressive(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0,
+                           max_depth: int | None = None, progress: Progress | None = None,
+                           start: Sample | None = None, on_pass: Callable[[Sample], None] | None = None) -> Sample:
+        """An spp-path render in passes of PASS_SPP: what `srssis render`, the still-frame service and
+        the references all do, so the same inputs give the same bits everywhere.
+
+        `start`, a sample of the same view made of this render's first passes (an earlier, shorter
+        render of it), is continued instead of begun anew: the result is bit-identical. `on_pass`
+        sees the sample after every pass (to checkpoint it), then `progress` the spp count."""
+        check_resolution(width, height, spp)
+        plan = pass_plan(spp)
+        sample = start
+        if sample is None:
+            sample = self.render(camera, width, height, plan[0], seed, max_depth)
+        elif (sample.spp != sum(plan[:sample.passes]) or (sample.width, sample.height, sample.seed) != (width, height, seed)
+              or (max_depth is not None and max_depth != sample.max_depth)):
+            raise ValueError(f"a {sample.spp} spp sample in {sample.passes} passes ({sample.width}x{sample.height}, seed "
+                             f"{sample.seed}) does not begin a {width}x{height} {spp} spp render with seed {seed}")
+        for n in [None, *plan[sample.passes:]]:
+            if n is not None:
+                sample = self.refine(sample, n)
+            if on_pass is not None:
+                on_pass(sample)
+            if progress is not None:
+                progress(sample.spp, spp)
+        return sample
+
+
+def _check_max_depth(max_depth: int) -> int:
+    lo, hi = MAX_DEPTH_RANGE
+    if not lo <= max_depth <= hi:
+        raise SrssisError(f"max_depth {max_depth} is out of range ({lo}..{hi})")
+    return int(max_depth)

@@ -1,0 +1,1 @@
+"""Scenes: glTF loading, conversion to Mitsuba, the built-in scene registry and their builders."""

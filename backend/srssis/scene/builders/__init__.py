@@ -1,0 +1,1 @@
+"""Generators of the built-in scenes (written as GLB, so both halves read the same bytes)."""

@@ -1,0 +1,1 @@
+"""NumPy twins of the client's shaders: the same maths, held to the GLSL by tests."""

@@ -1,0 +1,47 @@
+"""Data-channel messages: shared/protocol.json and the pydantic models agree; bad input is named."""
+
+import json
+
+import pytest
+
+from srssis.serve import protocol
+from srssis.camera import Camera
+from srssis.serve.protocol import BadMessage, OptionsMessage, PingMessage, PoseMessage, parse_up
+
+CAM = Camera.look_at((0, 1, 3), (0, 1, 0)).model_dump()
+
+
+def test_models_cover_the_shared_messages():
+    shared = protocol.PROTOCOL["up"]
+    for name, model in (("pose", PoseMessage), ("options", OptionsMessage), ("ping", PingMessage)):
+        fields = set(model.model_fields)
+        assert set(shared[name]["properties"]) == fields, name
+        assert set(shared[name]["required"]) == {n for n, f in model.model_fields.items() if f.is_required()}, name
+    opt = shared["options"]["properties"]
+    assert OptionsMessage.model_json_schema()["properties"]["scale"]["anyOf"][0]["maximum"] == opt["scale"]["maximum"]
+
+
+def test_valid_messages_parse():
+    assert parse_up(json.dumps({"type": "pose", "seq": 3, "camera": CAM, "t": 12.5})).seq == 3
+    assert parse_up('{"type": "options", "scale": 2}').scale == 2
+    assert isinstance(parse_up('{"type": "ping"}'), PingMessage)
+
+
+@pytest.mark.parametrize(
+    "raw,needle",
+    [
+        ("not json", "not JSON"),
+        ("[1, 2]", "unknown message type"),
+        ('{"type": "warp"}', "unknown message type 'warp'"),
+        ('{"type": "pose", "seq": -1, "camera": ' + json.dumps(CAM) + "}", "seq"),
+        ('{"type": "pose", "seq": 1, "camera": ' + json.dumps({**CAM, "fov": 179.5}) + "}", "fov"),
+        ('{"type": "pose", "seq": 1, "camera": ' + json.dumps(CAM).replace("60.0", "NaN") + "}", "camera"),
+        ('{"type": "options", "scale": 1e9}', "scale"),
+        ('{"type": "options", "extra": 1}', "extra"),
+        ("x" * 70000, "exceeds"),
+        (b"\x00\x01", "binary"),
+    ],
+)
+def test_bad_messages_say_what_is_wrong(raw, needle):
+    with pytest.raises(BadMessage, match=needle):
+        parse_up(raw)
