@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import logging
 import sys
 from pathlib import Path
 from typing import Optional
 
 import typer
-from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
@@ -17,45 +15,11 @@ from rich.table import Table
 from srssis import SrssisError
 from srssis.camera import Camera
 from srssis.scene import registry
+from srssis.scene.poses import load_poses, pick_pose
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="SRSSIS-web: super-resolution screen-space irradiance sampling.")
 err = Console(stderr=True)
-
-
-def _validation_message(exc: ValidationError) -> str:
-    first = exc.errors()[0]
-    where = ".".join(str(p) for p in first["loc"]) or "camera"
-    return f"{where}: {first['msg']}"
-
-
-def _camera(data, source: str) -> Camera:
-    try:
-        return Camera.model_validate(data)
-    except ValidationError as exc:
-        raise SrssisError(f"{source}: invalid camera ({_validation_message(exc)})") from None
-
-
-def load_camera_file(path: Path, pose: str | None) -> Camera:
-    """A JSON file holding one camera state, or named states ({"poses": {...}} or {name: state})."""
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise SrssisError(f"{path}: no such file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise SrssisError(f"{path}: not valid JSON ({exc})") from None
-    if isinstance(data, dict) and "matrixWorld" in data:
-        return _camera(data, str(path))
-    named = data.get("poses", data) if isinstance(data, dict) else None
-    if not isinstance(named, dict) or not named:
-        raise SrssisError(f"{path}: expected a camera state or an object of named camera states")
-    if pose is None:
-        if len(named) > 1:
-            raise SrssisError(f"{path} holds several poses ({', '.join(named)}): choose one with --pose")
-        pose = next(iter(named))
-    if pose not in named:
-        raise SrssisError(f"{path}: no pose {pose!r} (has: {', '.join(named)})")
-    return _camera(named[pose], f"{path} pose {pose!r}")
 
 
 @app.command()
@@ -68,20 +32,24 @@ def scenes() -> None:
 
 
 def _pick_camera(scene, camera_file: Optional[Path], pose: Optional[str]) -> Camera:
+    """--camera FILE (its only pose, or --pose NAME of it), else the scene's pose --pose NAME."""
     if camera_file is not None:
-        return load_camera_file(camera_file, pose)
+        poses = load_poses(camera_file)
+        if pose is not None:
+            return pick_pose(poses, pose, str(camera_file))
+        if len(poses) > 1:
+            raise SrssisError(f"{camera_file} holds several poses ({', '.join(poses)}): choose one with --pose")
+        return next(iter(poses.values()))
     if pose is None:
         raise SrssisError("give --pose NAME or --camera FILE.json")
-    if pose not in scene.poses:
-        raise SrssisError(f"scene {scene.path.name} has no pose {pose!r} (has: {', '.join(scene.poses) or 'none'})")
-    return scene.poses[pose]
+    return scene.pose(pose)
 
 
 @app.command()
 def render(
     scene: str = typer.Option(..., help="Built-in scene name or path to a .glb/.gltf file."),
     pose: Optional[str] = typer.Option(None, help="Named pose: of the scene, or of the --camera file."),
-    camera: Optional[Path] = typer.Option(None, help="JSON file with a camera state (or named states)."),
+    camera: Optional[Path] = typer.Option(None, help="JSON file with a camera state (or named states or look-ats)."),
     width: int = typer.Option(..., help="Sample width in pixels."),
     height: int = typer.Option(..., help="Sample height in pixels."),
     spp: int = typer.Option(16, help="Paths per pixel."),

@@ -26,11 +26,10 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
 import re
-import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Callable
 from urllib.parse import unquote
@@ -45,6 +44,7 @@ from srssis.render.sampler import DEFAULT_MAX_DEPTH, PASS_SPP, Progress, Sample,
 from srssis.scene import registry
 from srssis.render.variant import select_variant
 from srssis import paths
+from srssis.files import atomic_write
 
 log = logging.getLogger(__name__)
 
@@ -84,25 +84,6 @@ def scene_hash(path: Path) -> str:
     return _hashes[key]
 
 
-@dataclass(frozen=True)
-class ReferenceKey:
-    scene_hash: str
-    camera: Camera  # with the render's aspect (width / height), as the sampler renders it
-    width: int
-    height: int
-    seed: int
-    max_depth: int
-
-    @property
-    def series(self) -> str:
-        ident = {"format": FORMAT, "pass_spp": PASS_SPP, "scene": self.scene_hash, "camera": self.camera.model_dump(),
-                 "width": self.width, "height": self.height, "seed": self.seed, "max_depth": self.max_depth}
-        return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:24]
-
-    def stem(self, spp: int) -> Path:
-        return cache_dir() / f"{self.series}-{spp}spp"
-
-
 def _scene_path(scene: str | Path | Scene) -> Path:
     return scene.path if isinstance(scene, Scene) else registry.resolve(str(scene))
 
@@ -115,27 +96,98 @@ def _label(scene: str | Path | Scene) -> str:
     return name.group(1) if name and name.group(1) in registry.BUILTIN and scene.path.parent == registry.cache_dir() else scene.path.name
 
 
-def _camera(camera: Camera | str, scene: str | Path | Scene, width: int, height: int) -> Camera:
-    if isinstance(camera, str):  # a named pose of the scene
-        poses = (scene if isinstance(scene, Scene) else load_gltf(_scene_path(scene))).poses
-        if camera not in poses:
-            raise SrssisError(f"scene has no pose {camera!r} (has: {', '.join(poses) or 'none'})")
-        camera = poses[camera]
-    return camera.with_aspect(width / height)
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """One series of references, normalised once: the scene to render (a loaded Scene, or its
+    file), the camera with the render's aspect (width / height), size, seed and max_depth. Its
+    cache entries differ only in spp. Build it with ReferenceSpec.of."""
 
+    scene: Scene | Path = field(compare=False, repr=False)
+    path: Path  # the scene file
+    label: str  # what the entry's .json calls the scene
+    camera: Camera
+    width: int
+    height: int
+    seed: int = REFERENCE_SEED
+    max_depth: int = DEFAULT_MAX_DEPTH
 
-def _atomic_write(path: Path, write: Callable[[object], None]) -> None:
-    with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp", delete=False) as tmp:
-        try:
-            write(tmp)
-            tmp.flush()
-            os.fsync(tmp.fileno())
-        except BaseException:
-            tmp.close()
-            os.unlink(tmp.name)
-            raise
-    os.chmod(tmp.name, 0o644)
-    os.replace(tmp.name, path)
+    @classmethod
+    def of(cls, scene: str | Path | Scene, camera: Camera | str, width: int, height: int,
+           seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> "ReferenceSpec":
+        """`scene`: a built-in name, a .glb/.gltf path or a loaded Scene; `camera`: a Camera or the
+        name of one of the scene's poses (the scene is then loaded, once, and that Scene rendered)."""
+        label = _label(scene)
+        if isinstance(camera, str):
+            scene = scene if isinstance(scene, Scene) else load_gltf(_scene_path(scene))
+            camera = scene.pose(camera)
+        path = _scene_path(scene)
+        return cls(scene if isinstance(scene, Scene) else path, path, label, camera.with_aspect(width / height),
+                   width, height, seed, max_depth)
+
+    def with_seed(self, seed: int) -> "ReferenceSpec":
+        return replace(self, seed=seed)
+
+    @cached_property
+    def scene_hash(self) -> str:
+        return scene_hash(self.path)
+
+    @cached_property
+    def series(self) -> str:
+        """What the images depend on, hashed: the scene file's bytes, camera, size, seed, max_depth."""
+        ident = {"format": FORMAT, "pass_spp": PASS_SPP, "scene": self.scene_hash, "camera": self.camera.model_dump(),
+                 "width": self.width, "height": self.height, "seed": self.seed, "max_depth": self.max_depth}
+        return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:24]
+
+    def stem(self, spp: int) -> Path:
+        return cache_dir() / f"{self.series}-{spp}spp"
+
+    def path_of(self, spp: int) -> Path:
+        """Where the spp reference's radiance (.npy) is (or will be) cached; its .json sits beside it."""
+        return self.stem(spp).with_suffix(".npy")
+
+    def cached_spp(self) -> list[int]:
+        """The spp counts at which this reference is cached, ascending."""
+        found = (re.fullmatch(re.escape(self.series) + r"-(\d+)spp\.npy", p.name) for p in cache_dir().glob(self.series + "-*spp.npy"))
+        return sorted(int(m.group(1)) for m in found if m)
+
+    def info(self, spp: int) -> dict | None:
+        """The cached reference's metadata (render_s, variant, …), or None when it is not cached."""
+        path = self.stem(spp).with_suffix(".json")
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    def sampler(self) -> Sampler:
+        """A sampler of this scene (it loads the scene into Mitsuba)."""
+        return Sampler(self.scene)
+
+    def radiance(self, spp: int, progress: Progress | None = None, sampler: Sampler | Callable[[], Sampler] | None = None,
+                 checkpoint_s: float = CHECKPOINT_S) -> np.ndarray:
+        """See reference_radiance."""
+        return _radiance(self, spp, progress, sampler, checkpoint_s)
+
+    def noise_ceiling(self, spp: int, progress: Progress | None = None, seeds: tuple[int, int] = CEILING_SEEDS,
+                      sampler: Sampler | None = None) -> dict:
+        """See noise_ceiling (this spec's seed is not used: each of `seeds` is)."""
+        loaded: list[Sampler] = [] if sampler is None else [sampler]
+
+        def shared_sampler() -> Sampler:  # load the scene once, and only if something must be rendered
+            if not loaded:
+                loaded.append(self.sampler())
+            return loaded[0]
+
+        images = []
+        for i, seed in enumerate(seeds):
+            report = (lambda done, total, i=i: progress(i * spp + done, 2 * spp)) if progress is not None else None
+            images.append(display_float(self.with_seed(seed).radiance(spp, progress=report, sampler=shared_sampler)))
+        m = mse(images[0], images[1])
+        return {"psnr": psnr_from_mse(m), "mse": m, "noise_variance": m / 2, "spp": spp, "seeds": list(seeds)}
+
+    def sample(self, spp: int, progress: Progress | None = None, sampler: Sampler | Callable[[], Sampler] | None = None) -> Sample:
+        """See reference_sample."""
+        self.radiance(spp, progress, sampler)
+        sample = _load_state(_state_path(self.stem(spp)))
+        if sample is None:
+            raise SrssisError(f"reference state {self.stem(spp).name} is missing or unreadable")
+        return sample
 
 
 def _state_path(stem: Path) -> Path:
@@ -147,8 +199,8 @@ def _save_state(stem: Path, sample: Sample) -> Path:
                "spp": sample.spp, "seed": sample.seed, "passes": sample.passes, "render_ms": sample.render_ms,
                "variant": sample.variant, "max_depth": sample.max_depth}
     path = _state_path(stem)
-    _atomic_write(path, lambda f: np.savez(f, meta=np.array(json.dumps(scalars)),
-                                           **{k: getattr(sample, k) for k in _STATE_ARRAYS}))
+    atomic_write(path, lambda f: np.savez(f, meta=np.array(json.dumps(scalars)),
+                                          **{k: getattr(sample, k) for k in _STATE_ARRAYS}))
     return path
 
 
@@ -163,11 +215,11 @@ def _load_state(path: Path) -> Sample | None:
         return None
 
 
-def _start_state(key: ReferenceKey, spp: int) -> tuple[Sample, Path] | tuple[None, None]:
+def _start_state(spec: ReferenceSpec, spp: int) -> tuple[Sample, Path] | tuple[None, None]:
     """The longest cached render of this series that a spp render can continue from."""
-    pattern = re.compile(re.escape(key.series) + r"-(\d+)spp\.state\.npz$")
+    pattern = re.compile(re.escape(spec.series) + r"-(\d+)spp\.state\.npz$")
     plan, variant = pass_plan(spp), select_variant()
-    candidates = sorted(((int(m.group(1)), p) for p in cache_dir().glob(key.series + "-*spp.state.npz")
+    candidates = sorted(((int(m.group(1)), p) for p in cache_dir().glob(spec.series + "-*spp.state.npz")
                          if (m := pattern.match(p.name))), reverse=True)
     for n, path in candidates:
         if n > spp or (n % PASS_SPP and n != spp):
@@ -184,70 +236,31 @@ def _drop_checkpoint(state: Path) -> None:
         state.unlink(missing_ok=True)
 
 
-def _with_poses(scene: str | Path | Scene, camera: Camera | str) -> str | Path | Scene:
-    # a named pose needs the loaded scene: load it once, and render that very Scene
-    return load_gltf(_scene_path(scene)) if isinstance(camera, str) and not isinstance(scene, Scene) else scene
-
-
-def reference_path(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
-                   seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> Path:
-    """Where this reference's radiance (.npy) is (or will be) cached; its .json sits beside it."""
-    cam = _camera(camera, scene, width, height)
-    return ReferenceKey(scene_hash(_scene_path(scene)), cam, width, height, seed, max_depth).stem(spp).with_suffix(".npy")
-
-
-def cached_spp(scene: str | Path | Scene, camera: Camera | str, width: int, height: int,
-               seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> list[int]:
-    """The spp counts at which this reference is cached, ascending."""
-    stem = reference_path(scene, camera, width, height, 1, seed, max_depth).name.removesuffix("-1spp.npy")
-    found = (re.fullmatch(re.escape(stem) + r"-(\d+)spp\.npy", p.name) for p in cache_dir().glob(stem + "-*spp.npy"))
-    return sorted(int(m.group(1)) for m in found if m)
-
-
-def reference_info(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
-                   seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> dict | None:
-    """The cached reference's metadata (render_s, variant, …), or None when it is not cached."""
-    path = reference_path(scene, camera, width, height, spp, seed, max_depth).with_suffix(".json")
-    return json.loads(path.read_text()) if path.is_file() else None
-
-
-def reference_radiance(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
-                       seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, progress: Progress | None = None,
-                       sampler: Sampler | Callable[[], Sampler] | None = None,
-                       checkpoint_s: float = CHECKPOINT_S) -> np.ndarray:
-    """A converged reference: linear radiance (H, W, 3) float32, row 0 at the top, from the cache or
-    rendered (and cached) now, in passes of PASS_SPP. `scene` is a built-in name, a .glb/.gltf path
-    or a loaded Scene; `camera` a Camera or the name of one of the scene's poses. `progress(done,
-    total)` hears of every pass; raising from it stops the render, keeping what is done for the next
-    call. `sampler` (or a function making one) reuses a loaded scene."""
-    check_resolution(width, height, spp)
-    label = _label(scene)
-    scene = _with_poses(scene, camera)
-    path = _scene_path(scene)
-    cam = _camera(camera, scene, width, height)
-    key = ReferenceKey(scene_hash(path), cam, width, height, seed, max_depth)
-    stem = key.stem(spp)
+def _radiance(spec: ReferenceSpec, spp: int, progress: Progress | None, sampler: Sampler | Callable[[], Sampler] | None,
+              checkpoint_s: float) -> np.ndarray:
+    check_resolution(spec.width, spec.height, spp)
+    stem = spec.stem(spp)
     npy = stem.with_suffix(".npy")
     if npy.is_file():
         try:
             radiance = np.load(npy, allow_pickle=False)
-            if radiance.shape == (height, width, 3):
+            if radiance.shape == (spec.height, spec.width, 3):
                 if progress is not None:
                     progress(spp, spp)
                 return radiance
         except (OSError, ValueError) as exc:
             log.warning("re-rendering unreadable reference %s (%s)", npy.name, exc)
 
-    start, start_path = _start_state(key, spp)
+    start, start_path = _start_state(spec, spp)
     if start is not None and start.spp == spp:  # a finished render that stopped before its .npy was written
-        return _finish(stem, start, label, path)
+        return _finish(spec, stem, start)
     if sampler is None:
-        sampler = Sampler(scene if isinstance(scene, Scene) else path)
+        sampler = spec.sampler()
     elif not isinstance(sampler, Sampler):
         sampler = sampler()
-    if scene_hash(sampler.scene.path) != key.scene_hash:
-        raise ValueError(f"the sampler given renders {sampler.scene.path.name}, not {path.name}")
-    log.info("reference %s: %dx%d, %d spp%s", npy.name, width, height, spp,
+    if scene_hash(sampler.scene.path) != spec.scene_hash:
+        raise ValueError(f"the sampler given renders {sampler.scene.path.name}, not {spec.path.name}")
+    log.info("reference %s: %dx%d, %d spp%s", npy.name, spec.width, spec.height, spp,
              f" (continuing from {start.spp} spp)" if start is not None else "")
 
     own: set[Path] = {start_path} if start_path is not None else set()  # checkpoints superseded by this call's result
@@ -257,7 +270,7 @@ def reference_radiance(scene: str | Path | Scene, camera: Camera | str, width: i
         sample = state["sample"]
         if sample is None or sample.spp == state["saved_spp"]:
             return
-        saved = _save_state(key.stem(sample.spp), sample)
+        saved = _save_state(spec.stem(sample.spp), sample)
         for old in own - {saved}:
             _drop_checkpoint(old)
         own.clear()
@@ -271,27 +284,59 @@ def reference_radiance(scene: str | Path | Scene, camera: Camera | str, width: i
             checkpoint()
 
     try:
-        sample = sampler.render_progressive(cam, width, height, spp, seed, max_depth=max_depth, progress=progress,
-                                            start=start, on_pass=on_pass)
+        sample = sampler.render_progressive(spec.camera, spec.width, spec.height, spp, spec.seed, max_depth=spec.max_depth,
+                                            progress=progress, start=start, on_pass=on_pass)
     except BaseException:
         checkpoint()
         raise
-    radiance = _finish(stem, sample, label, path)
+    radiance = _finish(spec, stem, sample)
     for old in own:
         _drop_checkpoint(old)
     return radiance
 
 
-def _finish(stem: Path, sample: Sample, label: str, path: Path) -> np.ndarray:
+def _finish(spec: ReferenceSpec, stem: Path, sample: Sample) -> np.ndarray:
     _save_state(stem, sample)
     radiance = np.ascontiguousarray(sample.radiance, np.float32)
-    _atomic_write(stem.with_suffix(".npy"), lambda f: np.save(f, radiance))
-    info = {"scene": label, "scene_file": str(path),
+    atomic_write(stem.with_suffix(".npy"), lambda f: np.save(f, radiance))
+    info = {"scene": spec.label, "scene_file": str(spec.path),
             "camera": sample.camera.model_dump(), "width": sample.width, "height": sample.height, "spp": sample.spp,
             "seed": sample.seed, "max_depth": sample.max_depth, "passes": sample.passes, "variant": sample.variant,
             "render_s": round(sample.render_ms / 1000, 3)}
-    _atomic_write(stem.with_suffix(".json"), lambda f: f.write(json.dumps(info, indent=2).encode()))
+    atomic_write(stem.with_suffix(".json"), json.dumps(info, indent=2).encode())
     return radiance
+
+
+# --- the same, from the scene, camera, size, seed and max_depth ---------------------------------
+# (each builds the ReferenceSpec once; `scene` and `camera` as ReferenceSpec.of takes them)
+
+def reference_path(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
+                   seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> Path:
+    """Where this reference's radiance (.npy) is (or will be) cached; its .json sits beside it."""
+    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth).path_of(spp)
+
+
+def cached_spp(scene: str | Path | Scene, camera: Camera | str, width: int, height: int,
+               seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> list[int]:
+    """The spp counts at which this reference is cached, ascending."""
+    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth).cached_spp()
+
+
+def reference_info(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
+                   seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> dict | None:
+    """The cached reference's metadata (render_s, variant, …), or None when it is not cached."""
+    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth).info(spp)
+
+
+def reference_radiance(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
+                       seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, progress: Progress | None = None,
+                       sampler: Sampler | Callable[[], Sampler] | None = None,
+                       checkpoint_s: float = CHECKPOINT_S) -> np.ndarray:
+    """A converged reference: linear radiance (H, W, 3) float32, row 0 at the top, from the cache or
+    rendered (and cached) now, in passes of PASS_SPP. `progress(done, total)` hears of every pass;
+    raising from it stops the render, keeping what is done for the next call. `sampler` (or a
+    function making one) reuses a loaded scene."""
+    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth).radiance(spp, progress, sampler, checkpoint_s)
 
 
 def noise_ceiling(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
@@ -301,21 +346,7 @@ def noise_ceiling(scene: str | Path | Scene, camera: Camera | str, width: int, h
     images (to_display / 255, in [0, 1]): the best PSNR anything can score against one of them.
     noise_variance = mse / 2 is one reference's per-pixel noise variance, what
     metrics.psnr_noise_corrected subtracts. The first seed is reference_radiance's default."""
-    scene = _with_poses(scene, camera)
-    loaded: list[Sampler] = [] if sampler is None else [sampler]
-
-    def shared_sampler() -> Sampler:  # load the scene once, and only if something must be rendered
-        if not loaded:
-            loaded.append(Sampler(scene if isinstance(scene, Scene) else _scene_path(scene)))
-        return loaded[0]
-
-    images = []
-    for i, seed in enumerate(seeds):
-        report = (lambda done, total, i=i: progress(i * spp + done, 2 * spp)) if progress is not None else None
-        images.append(display_float(reference_radiance(scene, camera, width, height, spp, seed=seed, max_depth=max_depth,
-                                                       progress=report, sampler=shared_sampler)))
-    m = mse(images[0], images[1])
-    return {"psnr": psnr_from_mse(m), "mse": m, "noise_variance": m / 2, "spp": spp, "seeds": list(seeds)}
+    return ReferenceSpec.of(scene, camera, width, height, seeds[0], max_depth).noise_ceiling(spp, progress, seeds, sampler)
 
 
 def reference_sample(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
@@ -323,10 +354,4 @@ def reference_sample(scene: str | Path | Scene, camera: Camera | str, width: int
                      sampler: Sampler | Callable[[], Sampler] | None = None) -> Sample:
     """The whole converged Sample behind a reference (radiance, emission, albedo, G-buffer, and so
     its irradiance): a converged *sample frame*, cached like the reference."""
-    reference_radiance(scene, camera, width, height, spp, seed, max_depth, progress, sampler)
-    scene = _with_poses(scene, camera)
-    key = ReferenceKey(scene_hash(_scene_path(scene)), _camera(camera, scene, width, height), width, height, seed, max_depth)
-    sample = _load_state(_state_path(key.stem(spp)))
-    if sample is None:
-        raise SrssisError(f"reference state {key.stem(spp).name} is missing or unreadable")
-    return sample
+    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth).sample(spp, progress, sampler)

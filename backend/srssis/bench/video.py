@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import av
 import numpy as np
 
-from srssis.stream.encoder import _MATRIX, FrameEncoder, with_code
+from srssis.stream.encoder import YUV_MATRIX, FrameEncoder, with_code
 
 
 @dataclass
@@ -38,6 +38,6 @@ def transmit(images: list[np.ndarray], fps: float = 30.0, codec: str = "h264", d
         sizes.append(packets[0].size)
         if decoder is not None:
             decoded = [f for p in packets for f in decoder.decode(p.packet)]
-            rgb = decoded[-1].reformat(format="rgb24", src_colorspace=_MATRIX[codec]).to_ndarray()
+            rgb = decoded[-1].reformat(format="rgb24", src_colorspace=YUV_MATRIX[codec]).to_ndarray()
             frames.append(rgb[: image.shape[0], : image.shape[1]].copy())
     return Transmitted(frames, sizes, fps)

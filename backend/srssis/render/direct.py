@@ -16,13 +16,13 @@ lengths match those of the radiance that eq. 4 divides (max_depth counts path se
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from functools import cached_property
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from srssis.camera import Camera
-from srssis.render.sampler import Sample, Sampler, _check_max_depth, _fill_from_neighbours, check_resolution
+from srssis import conventions
+from srssis.render.sampler import Sample, Sampler, check_max_depth, check_resolution, fill_from_neighbours
 from srssis.render.variant import mitsuba, select_variant
 
 INTEGRATOR = "srssis_direct_irradiance"
@@ -105,12 +105,11 @@ def register() -> None:
     _registered.add(variant)
 
 
-def _integrator(sampler: Sampler, max_depth: int):
-    cache = sampler.__dict__.setdefault("_direct_integrators", {})
-    if max_depth not in cache:
-        register()
-        cache[max_depth] = mitsuba().load_dict({"type": INTEGRATOR, "max_depth": max_depth})
-    return cache[max_depth]
+def integrator_spec(max_depth: int) -> dict:
+    """The direct estimator's Mitsuba integrator (registered first): what Sampler.render_integrator
+    and Sampler.integrator take."""
+    register()
+    return {"type": INTEGRATOR, "max_depth": max_depth}
 
 
 def render_direct(sampler: Sampler, camera: Camera, width: int, height: int, spp: int, seed: int = 0,
@@ -118,11 +117,8 @@ def render_direct(sampler: Sampler, camera: Camera, width: int, height: int, spp
     """The direct estimate's pixel means and the fraction of each pixel's rays that hit geometry:
     ((H, W, 3), (H, W)) float32, row 0 at the top. A missed ray counts 0 in the irradiance."""
     check_resolution(width, height, spp)
-    max_depth = sampler.max_depth if max_depth is None else _check_max_depth(max_depth)
-    mi = mitsuba()
-    sensor = sampler._sensor(camera.with_aspect(width / height), width, height)
-    image = mi.render(sampler._mi_scene, sensor=sensor, integrator=_integrator(sampler, max_depth), spp=spp, seed=seed)
-    image = np.array(image, dtype=np.float32)
+    max_depth = sampler.max_depth if max_depth is None else check_max_depth(max_depth)
+    image = sampler.render_integrator(integrator_spec(max_depth), camera, width, height, spp, seed)
     return np.ascontiguousarray(image[..., :3]), np.ascontiguousarray(image[..., 3])
 
 
@@ -147,25 +143,18 @@ class DirectSample(Sample):
     direct: np.ndarray | None = None  # (H, W, 3) mean over all rays of the direct estimate (misses 0)
     coverage: np.ndarray | None = None  # (H, W) fraction of the rays that hit geometry
 
-    @cached_property
-    def _irradiance(self):
-        eps = _albedo_epsilon()
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        eps = conventions.constants()["irradiance"]["albedo_epsilon"]
         cov = np.asarray(self.coverage, np.float32)[..., None]
         with np.errstate(divide="ignore", invalid="ignore"):
             irr = np.where(cov > 0, np.asarray(self.direct, np.float32) / np.where(cov > 0, cov, 1), 0)
         irr = np.maximum(np.nan_to_num(irr, nan=0.0, posinf=0.0, neginf=0.0), 0)
         known = (cov[..., 0] > 0) & ((self.albedo > eps).any(-1) | (irr.sum(-1) > 0))
         # a pixel whose centre hit but none of whose rays did (silhouettes at low spp) borrows, as in eq. 4
-        irr = _fill_from_neighbours(irr, known, self.hit & ~known)
+        irr = fill_from_neighbours(irr, known, self.hit & ~known)
         valid = known | (self.hit & (irr.sum(-1) > 0))
         irr[~valid] = 0
         return irr.astype(np.float32), valid
-
-
-def _albedo_epsilon() -> float:
-    from srssis import conventions
-
-    return conventions.constants()["irradiance"]["albedo_epsilon"]
 
 
 def direct_sample(sampler: Sampler, camera: Camera, width: int, height: int, spp: int, seed: int = 0,
@@ -175,9 +164,9 @@ def direct_sample(sampler: Sampler, camera: Camera, width: int, height: int, spp
     base = sampler.render(camera, width, height, spp, seed, max_depth)
     t0 = time.perf_counter()
     direct, coverage = render_direct(sampler, base.camera, width, height, spp, seed, base.max_depth)
-    fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
-    fields["render_ms"] = base.render_ms + 1000 * (time.perf_counter() - t0)
-    return DirectSample(**fields, direct=direct, coverage=coverage)
+    buffers = {f.name: getattr(base, f.name) for f in fields(base)}
+    buffers["render_ms"] = base.render_ms + 1000 * (time.perf_counter() - t0)
+    return DirectSample(**buffers, direct=direct, coverage=coverage)
 
 
-__all__ = ["DirectSample", "INTEGRATOR", "direct_sample", "register", "render_direct", "render_direct_irradiance"]
+__all__ = ["DirectSample", "INTEGRATOR", "direct_sample", "integrator_spec", "register", "render_direct", "render_direct_irradiance"]

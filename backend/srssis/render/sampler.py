@@ -3,6 +3,7 @@ estimates its screen-space irradiance (paper eq. 4), with progressive refinement
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from collections import OrderedDict
@@ -42,6 +43,13 @@ def check_resolution(width: int, height: int, spp: int | None = None) -> None:
         raise SrssisError(f"spp {spp} is out of range (1..{limits['max_spp']})")
 
 
+def check_max_depth(max_depth: int) -> int:
+    lo, hi = MAX_DEPTH_RANGE
+    if not lo <= max_depth <= hi:
+        raise SrssisError(f"max_depth {max_depth} is out of range ({lo}..{hi})")
+    return int(max_depth)
+
+
 def pass_plan(spp: int, pass_spp: int = PASS_SPP) -> list[int]:
     """The spp of each progressive pass of an spp-path render: full passes, then the remainder."""
     return [pass_spp] * (spp // pass_spp) + ([spp % pass_spp] if spp % pass_spp else [])
@@ -67,13 +75,15 @@ def estimate_irradiance(radiance, emission, albedo, hit):
     mean = ratio.sum(-1, keepdims=True) / np.maximum(count, 1)
     irr = np.where(defined, ratio, mean)
     valid = count[..., 0] > 0
-    irr = _fill_from_neighbours(irr, valid, hit & ~valid)
+    irr = fill_from_neighbours(irr, valid, hit & ~valid)
     valid = valid | (hit & (irr.sum(-1) > 0))
     irr[~valid] = 0
     return np.nan_to_num(irr, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32), valid
 
 
-def _fill_from_neighbours(irr, valid, holes, iterations: int = 8):
+def fill_from_neighbours(irr, valid, holes, iterations: int = 8):
+    """irr with each hole pixel set to the mean of its known 3×3 neighbours, growing inward for
+    up to `iterations` rings (the holes no known pixel reaches stay as they were)."""
     if not holes.any():
         return irr
     irr, known = irr.copy(), valid.copy()
@@ -116,17 +126,22 @@ class Sample:
     def hit(self) -> np.ndarray:
         return np.linalg.norm(self.normal, axis=-1) > 0.5
 
-    @cached_property
-    def _irradiance(self):
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """(irradiance, valid) of this sample's buffers: eq. 4. A sample with another irradiance
+        estimator (srssis.render.direct.DirectSample) overrides this; it is computed once."""
         return estimate_irradiance(self.radiance, self.emission, self.albedo, self.hit)
+
+    @cached_property
+    def _estimated(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.estimate()
 
     @property
     def irradiance(self) -> np.ndarray:
-        return self._irradiance[0]
+        return self._estimated[0]
 
     @property
     def valid(self) -> np.ndarray:
-        return self._irradiance[1]
+        return self._estimated[1]
 
 
 class Sampler:
@@ -142,14 +157,14 @@ class Sampler:
         self._mi_scene = to_mitsuba(self.scene)
         log.info("scene %s: %d triangles loaded into Mitsuba in %.0f ms", self.scene.path.name,
                  self.scene.triangle_count, 1000 * (time.perf_counter() - t0))
-        self.max_depth = _check_max_depth(max_depth)
-        self._radiance: dict[int, object] = {}
+        self.max_depth = check_max_depth(max_depth)
         self._integrators = {
             "emission": mi.load_dict({"type": "path", "max_depth": 1}),
             "albedo": mi.load_dict({"type": "aov", "aovs": "albedo:albedo"}),
             "gbuffer": mi.load_dict({"type": "aov", "aovs": "normal:sh_normal,position:position"}),  # scalar_rgb only
         }
         self._sensors: OrderedDict[tuple[int, int], object] = OrderedDict()
+        self._loaded: dict[str, object] = {}  # integrator() by spec: the radiance's per max_depth, others'
 
     def _sensor(self, camera: Camera, width: int, height: int):
         mi = mitsuba()
@@ -167,9 +182,27 @@ class Sampler:
     def _integrator(self, name: str, max_depth: int):
         if name != "radiance":
             return self._integrators[name]
-        if max_depth not in self._radiance:
-            self._radiance[max_depth] = mitsuba().load_dict({"type": "path", "max_depth": max_depth})
-        return self._radiance[max_depth]
+        return self.integrator({"type": "path", "max_depth": max_depth})
+
+    def integrator(self, spec: dict):
+        """The Mitsuba integrator of `spec` (a plain, JSON-able load_dict dictionary; a registered
+        plugin's type too), loaded once per sampler."""
+        key = json.dumps(spec, sort_keys=True)
+        if key not in self._loaded:
+            self._loaded[key] = mitsuba().load_dict(spec)
+        return self._loaded[key]
+
+    def render_integrator(self, integrator, camera: Camera, width: int, height: int, spp: int, seed: int = 0) -> np.ndarray:
+        """What another integrator renders of this scene: every channel it writes (RGB, then its
+        AOVs), float32 (H, W, C), row 0 at the top, through this sampler's sensor for the size (the
+        camera given the aspect width / height, as render() does). `integrator` is a loaded Mitsuba
+        integrator or the spec to load one from (see integrator())."""
+        check_resolution(width, height, spp)
+        if isinstance(integrator, dict):
+            integrator = self.integrator(integrator)
+        sensor = self._sensor(camera.with_aspect(width / height), width, height)
+        image = mitsuba().render(self._mi_scene, sensor=sensor, integrator=integrator, spp=spp, seed=seed)
+        return np.array(image, dtype=np.float32)
 
     def _render(self, name: str, sensor, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH) -> np.ndarray:
         mi = mitsuba()
@@ -207,7 +240,7 @@ class Sampler:
 
     def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0, max_depth: int | None = None) -> Sample:
         check_resolution(width, height, spp)
-        max_depth = self.max_depth if max_depth is None else _check_max_depth(max_depth)
+        max_depth = self.max_depth if max_depth is None else check_max_depth(max_depth)
         camera = camera.with_aspect(width / height)
         t0 = time.perf_counter()
         buffers = self._pass(camera, width, height, spp, seed, max_depth)
@@ -254,10 +287,3 @@ class Sampler:
             if progress is not None:
                 progress(sample.spp, spp)
         return sample
-
-
-def _check_max_depth(max_depth: int) -> int:
-    lo, hi = MAX_DEPTH_RANGE
-    if not lo <= max_depth <= hi:
-        raise SrssisError(f"max_depth {max_depth} is out of range ({lo}..{hi})")
-    return int(max_depth)

@@ -1,12 +1,17 @@
-"""Still-frame sample source: one sample frame rendered on request (POST /api/sample).
+"""The render service: every render, still or live, goes through it, off the event loop.
 
-Renders run off the event loop behind a small interface, `RenderService.render(request)`: it takes a
-`StillRequest` (plain, picklable data: the scene already resolved to a file) and gives back an
-`EncodedFrame` (PNG bytes and metadata), so nothing above it assumes the renderer lives in this
-process. By default one worker thread renders (Mitsuba already uses every core for one render)
-with a bounded queue behind it: a request that finds it full is refused at once (`ServiceBusy`,
-HTTP 503) instead of piling up. Each worker keeps the last few scenes loaded (`LocalRenderer`).
-A pool of render processes or machines can later replace the renderer or the whole service.
+A renderer has two methods, on plain, picklable data, so nothing above it assumes the renderer
+lives in this process (a pool of render processes or Ray workers can implement the same `Renderer`):
+- `still(StillRequest) -> EncodedFrame`: one sample frame rendered on request (POST /api/sample),
+  progressively in passes of PASS_SPP and encoded (PNG bytes and metadata);
+- `sample(SampleJob, previous=None) -> Sample`: a live session's sample frame in one pass, or
+  `previous` (a sample of the same view) refined by the job's spp more paths per pixel.
+`RenderService` runs both on the same worker thread(s), first come first served, so still and live
+renders never run Mitsuba at once and sessions take turns. By default one worker thread renders
+(Mitsuba already uses every core for one render). Stills wait in a bounded queue: a still that finds
+`capacity` stills rendering or waiting is refused at once (`ServiceBusy`, HTTP 503) instead of piling
+up. Live jobs are counted apart (`live_pending`) and never refused while the service is open: each
+session has at most one in hand. Each worker keeps the last few scenes loaded (`LocalRenderer`).
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import logging
 import threading
 from collections import OrderedDict
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Callable, Protocol
 
@@ -26,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt
 from srssis import SrssisError
 from srssis.camera import Camera
 from srssis.stream.sample_io import EncodedFrame, encode_frame
-from srssis.render.sampler import DEFAULT_MAX_DEPTH, MAX_DEPTH_RANGE, Sampler, check_resolution
+from srssis.render.sampler import DEFAULT_MAX_DEPTH, MAX_DEPTH_RANGE, Sample, Sampler, check_resolution
 
 log = logging.getLogger(__name__)
 
@@ -50,31 +55,49 @@ class SampleRequest(BaseModel):
 
 
 @dataclass(frozen=True)
-class StillRequest:
-    """What a renderer is given: the request with its scene resolved to a file. Plain data, so it
-    can cross a process or machine boundary."""
+class SampleJob:
+    """One live sample frame to render (or, with a previous sample, the spp more paths to refine
+    it by). Plain data, so it can cross a process or machine boundary."""
 
-    scene: str  # the name recorded in the frame's metadata
     scene_path: str
     camera: Camera
     width: int
     height: int
-    spp: int = DEFAULT_SPP
+    spp: int
     seed: int = 0
     max_depth: int = DEFAULT_MAX_DEPTH
-
-    @classmethod
-    def from_body(cls, body: SampleRequest, scene_path: Path | str) -> "StillRequest":
-        return cls(scene=body.scene, scene_path=str(scene_path), camera=body.camera, width=body.width,
-                   height=body.height, spp=body.spp, seed=body.seed, max_depth=body.max_depth)
 
     def check(self) -> None:
         """Raises SrssisError where the shared limits (resolution, spp) are exceeded."""
         check_resolution(self.width, self.height, self.spp)
 
 
+@dataclass(frozen=True)
+class StillRequest(SampleJob):
+    """A still sample frame: the job rendered progressively in passes of PASS_SPP and encoded, with
+    `scene` the name recorded in the frame's metadata (the body's scene, resolved to scene_path)."""
+
+    spp: int = DEFAULT_SPP
+    scene: str = field(kw_only=True)
+
+    @classmethod
+    def from_body(cls, body: SampleRequest, scene_path: Path | str) -> "StillRequest":
+        return cls(scene=body.scene, scene_path=str(scene_path), camera=body.camera, width=body.width,
+                   height=body.height, spp=body.spp, seed=body.seed, max_depth=body.max_depth)
+
+
 class Renderer(Protocol):
-    def __call__(self, request: StillRequest) -> EncodedFrame: ...
+    """What the service runs on its worker threads: in this process (LocalRenderer) or, later, a
+    stand-in for render workers elsewhere. Both methods take and give plain, picklable data."""
+
+    def still(self, request: StillRequest) -> EncodedFrame:
+        """request.spp paths per pixel in passes of PASS_SPP, encoded as `srssis render` writes them."""
+        ...
+
+    def sample(self, job: SampleJob, previous: Sample | None = None) -> Sample:
+        """A new sample of the job's view in one pass of job.spp paths (seed job.seed); or, given
+        `previous` (a sample of that very view), previous refined by job.spp more paths."""
+        ...
 
 
 class LocalRenderer:
@@ -102,11 +125,20 @@ class LocalRenderer:
     def cached_scenes(self) -> list[str]:
         return [k[0] for k in self._samplers]
 
-    def __call__(self, request: StillRequest) -> EncodedFrame:
+    def still(self, request: StillRequest) -> EncodedFrame:
         request.check()
         sample = self.sampler(request.scene_path).render_progressive(
             request.camera, request.width, request.height, request.spp, request.seed, max_depth=request.max_depth)
         return encode_frame(sample, request.scene)
+
+    def sample(self, job: SampleJob, previous: Sample | None = None) -> Sample:
+        sampler = self.sampler(job.scene_path)
+        if previous is None:
+            return sampler.render(job.camera, job.width, job.height, job.spp, job.seed, max_depth=job.max_depth)
+        if (previous.camera != job.camera.with_aspect(job.width / job.height)
+                or (previous.width, previous.height, previous.max_depth) != (job.width, job.height, job.max_depth)):
+            raise ValueError("a sample is refined only by a job for its own view (camera, size, max_depth)")
+        return sampler.refine(previous, job.spp)
 
 
 class ServiceBusy(SrssisError):
@@ -114,8 +146,9 @@ class ServiceBusy(SrssisError):
 
 
 class RenderService:
-    """Renders still frames off the event loop: `workers` threads and at most `max_waiting` requests
-    queued behind them; a request beyond that is refused with ServiceBusy at once."""
+    """Runs a renderer off the event loop: `workers` threads, in the order the work came. At most
+    `max_waiting` stills wait behind the workers; a still beyond that is refused with ServiceBusy at
+    once. Live jobs share the threads and the order but not that bound (see the module's note)."""
 
     def __init__(self, renderer: Renderer | None = None, workers: int = 1, max_waiting: int = MAX_WAITING):
         if workers < 1 or max_waiting < 0:
@@ -124,49 +157,63 @@ class RenderService:
         self.workers, self.max_waiting = workers, max_waiting
         self._executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="srssis-render")
         self._lock = threading.Lock()
-        self._pending = 0  # rendering + waiting
+        self._pending = 0  # stills rendering + waiting
+        self._live = 0  # live jobs rendering + waiting
         self._closed = False
 
     @property
     def capacity(self) -> int:
+        """How many stills may be in hand (rendering or waiting) at once."""
         return self.workers + self.max_waiting
 
     @property
     def pending(self) -> int:
-        """Requests in hand: rendering or waiting."""
+        """Stills in hand: rendering or waiting."""
         return self._pending
 
-    def _release(self, _future: Future | None = None) -> None:
-        with self._lock:
-            self._pending -= 1
+    @property
+    def live_pending(self) -> int:
+        """Live jobs in hand: rendering or waiting (not bounded by capacity)."""
+        return self._live
 
-    def submit(self, request: StillRequest) -> Future:
-        """Queues a render; raises ServiceBusy when the queue is full. The slot is held until the
-        render ends (or is cancelled before it starts), even if whoever asked has gone."""
+    def _release(self, live: bool) -> None:
+        with self._lock:
+            if live:
+                self._live -= 1
+            else:
+                self._pending -= 1
+
+    def _enqueue(self, live: bool, fn: Callable, *args) -> Future:
+        """fn(*args) on the render thread(s), counted until it ends (or is cancelled before it
+        starts), even if whoever asked has gone; a still beyond capacity raises ServiceBusy."""
         with self._lock:
             if self._closed:
                 raise ServiceBusy("the render service is shutting down")
-            if self._pending >= self.capacity:
+            if not live and self._pending >= self.capacity:
                 raise ServiceBusy(f"the renderer is busy ({self._pending} requests rendering or waiting); try again shortly")
-            self._pending += 1
+            if live:
+                self._live += 1
+            else:
+                self._pending += 1
         try:
-            future = self._executor.submit(self.renderer, request)
+            future = self._executor.submit(fn, *args)
         except BaseException:
-            self._release()
+            self._release(live)
             raise
-        future.add_done_callback(self._release)
+        future.add_done_callback(lambda _future: self._release(live))
         return future
 
-    async def run(self, fn: Callable[[], object]):
-        """fn() on the render thread(s), behind whatever is queued there: live sessions render through
-        here, so still and live renders never run Mitsuba at once, and sessions take turns (FIFO)."""
-        if self._closed:
-            raise ServiceBusy("the render service is shutting down")
-        return await asyncio.wrap_future(self._executor.submit(fn))
+    def submit(self, request: StillRequest) -> Future:
+        """Queues a still; raises ServiceBusy when `capacity` stills are already in hand."""
+        return self._enqueue(False, self.renderer.still, request)
 
     async def render(self, request: StillRequest) -> EncodedFrame:
         # A cancelled await (client gone) cancels the render if it has not started yet.
         return await asyncio.wrap_future(self.submit(request))
+
+    async def sample(self, job: SampleJob, previous: Sample | None = None) -> Sample:
+        """A live sample frame (or `previous` refined by job.spp), behind whatever is queued."""
+        return await asyncio.wrap_future(self._enqueue(True, self.renderer.sample, job, previous))
 
     def close(self) -> None:
         with self._lock:

@@ -5,14 +5,12 @@ from __future__ import annotations
 
 import hashlib
 import importlib
-import os
-import tempfile
 from functools import cache
 from pathlib import Path
 
 from srssis import SrssisError
-from srssis.camera import Camera
 from srssis import paths
+from srssis.files import atomic_write
 
 BUILTIN = ("cornell", "room", "atrium", "billiards")
 DEFAULT_SCENE = "cornell"
@@ -46,10 +44,7 @@ def builtin_path(name: str) -> Path:
     mod = module(name)
     path = cache_dir() / f"{name}-{_generator_hash(name)}.glb"
     if not path.exists():
-        data = mod.build()
-        with tempfile.NamedTemporaryFile(dir=path.parent, delete=False, suffix=".tmp") as tmp:
-            tmp.write(data)
-        os.replace(tmp.name, path)  # atomic: a concurrent reader never sees half a file
+        atomic_write(path, mod.build())  # a concurrent reader never sees half a file
     return path
 
 
@@ -64,19 +59,6 @@ def resolve(name_or_path: str) -> Path:
         return path
     module(name_or_path)  # raises the unknown-scene error
     raise AssertionError("unreachable")
-
-
-def pose_camera(spec: dict, aspect: float = 1.0, near: float = 0.05, far: float = 100.0) -> Camera:
-    return Camera.look_at(
-        spec["eye"],
-        spec["target"],
-        spec.get("up", (0, 1, 0)),
-        fov=spec["fov"],
-        aspect=aspect,
-        near=spec.get("near", near),
-        far=spec.get("far", far),
-        roll_deg=spec.get("roll", 0.0),
-    )
 
 
 def builtin_poses(name: str) -> dict[str, dict]:

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from srssis.scene.gltf import Light, Material, Scene, Texture
+from srssis.scene.gltf import Light, Scene
+from srssis.scene.materials import Material, Texture
 from srssis.render.variant import mitsuba
 
 

@@ -15,7 +15,7 @@ from srssis import conventions
 
 VIDEO_CLOCK = 90_000  # RTP video clock rate
 _LIBS = {"h264": "libx264", "vp8": "libvpx"}
-_MATRIX = {"h264": "ITU709", "vp8": "ITU601"}
+YUV_MATRIX = {"h264": "ITU709", "vp8": "ITU601"}  # RGB → YUV per codec; a decoder converts back with the same
 CRF = 4  # x264 constant-rate factor: transparent for irradiance (the bitrate cap still holds)
 MACROBLOCK = 16  # the strip starts on a macroblock row: sharing one with the image cost its last rows 13 levels
 
@@ -131,7 +131,7 @@ class FrameEncoder:
         if self._ctx is None or (self._ctx.width, self._ctx.height) != (w, h):
             self._open(w, h)
         frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(frame_rgb), format="rgb24")
-        frame = frame.reformat(format="yuv420p", src_colorspace="ITU709", dst_colorspace=_MATRIX[self.codec_name])
+        frame = frame.reformat(format="yuv420p", src_colorspace="ITU709", dst_colorspace=YUV_MATRIX[self.codec_name])
         frame.pts = pts
         frame.time_base = fractions.Fraction(1, VIDEO_CLOCK)
         frame.pict_type = av.video.frame.PictureType.I if self._frames % self.keyframe_interval == 0 else av.video.frame.PictureType.NONE

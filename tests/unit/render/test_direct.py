@@ -10,7 +10,8 @@ import pytest
 from scene_fixtures import checker, interior, quad
 from srssis import SrssisError
 from srssis.camera import Camera
-from srssis.scene.gltf import load_gltf, srgb_to_linear
+from srssis.scene.gltf import load_gltf
+from srssis.scene.materials import srgb_to_linear
 from srssis.render.sampler import Sample, Sampler
 from srssis.scene import registry
 from srssis.scene.builders.gltf_builder import GltfBuilder
@@ -219,9 +220,9 @@ def test_render_ms_counts_the_direct_render_and_integrators_are_cached(cornell):
     assert s.render_ms <= wall and s.render_ms > 0.8 * wall
     np.testing.assert_array_equal(s.radiance, base.radiance)  # the rest of the sample is Sampler.render's
     assert (s.width, s.height, s.irradiance.shape) == (24, 16, (16, 24, 3))
-    cached = cornell._direct_integrators[5]
+    cached = cornell.integrator(direct.integrator_spec(5))
     render_direct(cornell, cam, 24, 16, 1, max_depth=5)
-    assert cornell._direct_integrators[5] is cached
+    assert cornell.integrator(direct.integrator_spec(5)) is cached
     with pytest.raises(SrssisError):
         render_direct_irradiance(cornell, cam, 24, 16, 1, max_depth=0)
 

@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +23,10 @@ from srssis import conventions
 from srssis.serve.app import create_app
 from srssis.camera import Camera
 from srssis.stream.sample_io import EncodedFrame, mean_irradiance
-from srssis.render.sampler import Sample
+from srssis.render.sampler import Sample, Sampler
+from srssis.scene.gltf import load_gltf
 from srssis.scene import registry
-from srssis.render.service import LocalRenderer, RenderService, ServiceBusy, StillRequest
+from srssis.render.service import LocalRenderer, RenderService, SampleJob, ServiceBusy, StillRequest
 
 SRSSIS = str(Path(sys.executable).with_name("srssis"))
 PNG_PREFIX = "data:image/png;base64,"
@@ -176,13 +178,19 @@ class SlowRenderer:
         self.started = threading.Semaphore(0)
         self.done = []
 
-    def __call__(self, request: StillRequest) -> EncodedFrame:
+    def still(self, request: StillRequest) -> EncodedFrame:
         self.started.release()
         assert self.gate.wait(30)
         if request.seed == 666:
             raise SrssisError("the renderer refused")
         self.done.append(request.seed)
         return EncodedFrame(png=b"png", meta={"seed": request.seed, "mean_irradiance": [1.0, 2.0, 3.0]})
+
+    def sample(self, job: SampleJob, previous=None):
+        self.started.release()
+        assert self.gate.wait(30)
+        self.done.append(("live", job.seed))
+        return ("sample", job.seed, previous)
 
 
 def _request(seed=0):
@@ -263,6 +271,59 @@ def test_endpoint_answers_503_when_the_queue_is_full(cornell_pose):
     finally:
         fake.gate.set()
         service.close()
+
+
+def _job(seed=0, spp=4):
+    return SampleJob(scene_path="/nowhere.glb", camera=Camera.look_at((0, 1, 3), (0, 1, 0)), width=8, height=8, spp=spp, seed=seed)
+
+
+def test_live_jobs_take_their_turn_with_stills_and_are_never_refused():
+    fake = SlowRenderer()
+    service = RenderService(fake, max_waiting=1)
+
+    async def main():
+        stills = [service.submit(_request(i)) for i in range(2)]
+        assert fake.started.acquire(timeout=10)
+        with pytest.raises(ServiceBusy):
+            service.submit(_request(9))  # stills are bounded
+        live = [asyncio.ensure_future(service.sample(_job(10 + i), previous=i or None)) for i in range(3)]
+        await asyncio.sleep(0.05)
+        assert (service.pending, service.live_pending) == (2, 3)  # live jobs are counted apart, and queued
+        fake.gate.set()
+        results = await asyncio.gather(*live)
+        assert [f.result(timeout=30).meta["seed"] for f in stills] == [0, 1]
+        return results
+
+    try:
+        assert asyncio.run(main()) == [("sample", 10, None), ("sample", 11, 1), ("sample", 12, 2)]
+        assert fake.done == [0, 1, ("live", 10), ("live", 11), ("live", 12)]  # one thread, first come first served
+        assert (service.pending, service.live_pending) == (0, 0)
+    finally:
+        fake.gate.set()
+        service.close()
+
+    async def after_close():
+        with pytest.raises(ServiceBusy, match="shutting down"):
+            await service.sample(_job())
+
+    asyncio.run(after_close())
+
+
+def test_local_renderer_samples_and_refines_bit_identically_to_the_sampler():
+    scene = load_gltf(registry.resolve("cornell"))
+    path, camera = str(scene.path), scene.poses["default"]
+    renderer = LocalRenderer()
+    job = SampleJob(path, camera.with_aspect(12 / 10), 12, 10, spp=4, seed=3)
+    first = renderer.sample(job)
+    refined = renderer.sample(replace(job, spp=8), first)
+    sampler = Sampler(scene)
+    expected = sampler.render(camera, 12, 10, 4, seed=3)
+    assert np.array_equal(first.radiance, expected.radiance) and np.array_equal(first.irradiance, expected.irradiance)
+    expected = sampler.refine(expected, 8)
+    assert refined.spp == 12 and refined.passes == 2
+    assert np.array_equal(refined.radiance, expected.radiance) and np.array_equal(refined.albedo, expected.albedo)
+    with pytest.raises(ValueError, match="own view"):
+        renderer.sample(replace(job, width=13), first)
 
 
 def test_local_renderer_keeps_two_scenes(tmp_path):

@@ -8,7 +8,8 @@ import pygltflib
 import pytest
 
 from scene_fixtures import checker, quad
-from srssis.scene.gltf import GltfError, load_gltf, srgb_to_linear
+from srssis.scene.gltf import GltfError, load_gltf
+from srssis.scene.materials import srgb_to_linear
 from srssis.scene.builders.gltf_builder import GltfBuilder
 
 
