@@ -11,7 +11,13 @@ from srssis import conventions
 from srssis.camera import Camera
 
 PROTOCOL = conventions.load("protocol.json")
-_OPTIONS = PROTOCOL["up"]["options"]["properties"]
+OPTION_RANGES = PROTOCOL["up"]["options"]["properties"]
+_BOUNDS = {"minimum": "ge", "maximum": "le", "exclusiveMinimum": "gt", "exclusiveMaximum": "lt"}
+
+
+def bounds(spec: dict) -> dict:
+    """A JSON Schema range ({"minimum": 1, "maximum": 16}) as pydantic Field arguments (ge=1, le=16)."""
+    return {_BOUNDS[k]: v for k, v in spec.items() if k in _BOUNDS}
 
 
 class _Message(BaseModel):
@@ -27,9 +33,9 @@ class PoseMessage(_Message):
 
 class OptionsMessage(_Message):
     type: Literal["options"]
-    scale: float | None = Field(None, ge=_OPTIONS["scale"]["minimum"], le=_OPTIONS["scale"]["maximum"])
-    target_rate: float | None = Field(None, gt=0, le=_OPTIONS["target_rate"]["maximum"])
-    max_spp: int | None = Field(None, ge=1, le=_OPTIONS["max_spp"]["maximum"])
+    scale: float | None = Field(None, **bounds(OPTION_RANGES["scale"]))
+    target_rate: float | None = Field(None, **bounds(OPTION_RANGES["target_rate"]))
+    max_spp: int | None = Field(None, **bounds(OPTION_RANGES["max_spp"]))
 
 
 class PingMessage(_Message):

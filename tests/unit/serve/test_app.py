@@ -8,6 +8,7 @@ from fastapi.testclient import TestClient
 from srssis import SrssisError
 
 from srssis import conventions
+from srssis.serve import protocol
 from srssis.serve.app import create_app
 from srssis.scene import registry
 
@@ -19,8 +20,8 @@ def client():
 
 def test_root_serves_the_client(client):
     page = client.get("/")
-    assert page.status_code == 200 and "/web/app.js" in page.text
-    assert client.get("/web/app.js").status_code == 200
+    assert page.status_code == 200 and "/web/main.js" in page.text  # main.js boots the page (app.js: the view loop)
+    assert client.get("/web/main.js").status_code == 200 and client.get("/web/app.js").status_code == 200
     assert client.get("/vendor/three/build/three.module.js").status_code == 200
 
 
@@ -73,3 +74,21 @@ def test_a_user_glb_can_be_the_default_scene(tmp_path):
 def test_an_unknown_default_scene_fails_at_start_up():
     with pytest.raises(SrssisError, match="unknown scene"):
         create_app(default_scene="nowhere")
+
+
+def test_session_requests_are_held_to_the_shared_limits(client):
+    limits = protocol.PROTOCOL["limits"]["session"]
+    too_wide = {"scene": "cornell", "width": limits["width"]["maximum"] + 1, "height": 64}
+    assert client.post("/api/session", json=too_wide).status_code == 422
+    nan = '{"scene": "cornell", "width": 64, "height": 64, "scale": NaN}'
+    r = client.post("/api/session", content=nan, headers={"Content-Type": "application/json"})
+    assert r.status_code == 422 and r.json()["detail"]
+    r = client.post("/api/session", json={"scene": "nowhere", "width": 64, "height": 64})
+    assert r.status_code == 404 and "unknown scene 'nowhere'" in r.json()["detail"]
+
+
+def test_unknown_sessions_are_404_and_the_list_starts_empty(client):
+    assert client.get("/api/sessions").json() == []
+    assert client.post("/api/session/nope/answer", json={"sdp": "x", "type": "answer"}).status_code == 404
+    assert client.delete("/api/session/nope").status_code == 404
+    assert client.get("/api/session/nope/frames/0").status_code == 404

@@ -45,3 +45,10 @@ def test_valid_messages_parse():
 def test_bad_messages_say_what_is_wrong(raw, needle):
     with pytest.raises(BadMessage, match=needle):
         parse_up(raw)
+
+
+def test_shared_ranges_become_pydantic_bounds():
+    assert protocol.bounds({"type": "number", "exclusiveMinimum": 0, "maximum": 60}) == {"gt": 0, "le": 60}
+    assert protocol.bounds({"minimum": 1, "exclusiveMaximum": 2}) == {"ge": 1, "lt": 2}
+    with pytest.raises(BadMessage, match="target_rate"):
+        parse_up('{"type": "options", "target_rate": 0}')  # exclusiveMinimum 0 in shared/protocol.json

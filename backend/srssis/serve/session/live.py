@@ -1,0 +1,173 @@
+"""One live session: it ties a peer connection (peer.py), the sampling decisions (scheduler.py)
+and the video out (framing.py) together, renders through the shared render service, and ends
+itself when the client goes away (closed channel or connection, silence, never connecting)."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+import uuid
+from typing import Callable
+
+import numpy as np
+
+from srssis.render.service import SampleJob
+from srssis.serve import protocol
+from srssis.serve.protocol import BadMessage
+from srssis.serve.session.framing import VideoOut
+from srssis.serve.session.limits import ErrorLimiter, MessageRate
+from srssis.serve.session.options import SessionOptions
+from srssis.serve.session.peer import Peer
+from srssis.serve.session.scheduler import Render, Scheduler
+
+log = logging.getLogger(__name__)
+
+CONNECT_TIMEOUT_S = 30.0
+WATCH_INTERVAL_S = 1.0
+
+
+class LiveSession:
+    """Poses up and frame metadata down the "control" channel, sample frames down the video track.
+    `on_closed(session)` is called once, when it has closed."""
+
+    def __init__(self, options: SessionOptions, service, on_closed: Callable[["LiveSession"], None] = lambda s: None,
+                 peer_factory=Peer):
+        self.id = uuid.uuid4().hex[:12]
+        self.options, self.service, self.on_closed = options, service, on_closed
+        self.scheduler = Scheduler(options)
+        self.video = VideoOut(options.framer, options.scene, options.codec, options.bitrate, frame_rate=max(options.target_rate, 1.0))
+        self.peer = peer_factory(options.codec, on_open=self._hello, on_message=self.receive,
+                                 on_keyframe=self._keyframe_requested, on_gone=self._gone)
+        self.messages, self.errors = MessageRate(), ErrorLimiter()
+        self.started = self.last_heard = time.monotonic()
+        self.heard = False  # any message yet: the silence watchdog starts with the first
+        self.keyframe_requested = False
+        self.closed = False
+        self._wake = asyncio.Event()
+        self._tasks: list[asyncio.Task] = []
+
+    @property
+    def frames_sent(self) -> int:
+        return self.video.seq
+
+    def sent_image(self, seq: int) -> np.ndarray | None:
+        """Frame `seq` exactly as it went into the video encoder, while it is among the last few."""
+        return self.video.sent_images.get(seq)
+
+    def summary(self) -> dict:
+        return {"id": self.id, "scene": self.options.scene, "mode": self.options.mode, "frames": self.frames_sent,
+                "state": self.peer.connection_state}
+
+    # --- signalling ---------------------------------------------------------------------------
+    async def offer(self) -> str:
+        sdp = await self.peer.offer()
+        asyncio.get_running_loop().call_later(CONNECT_TIMEOUT_S, self._close_if_unconnected)
+        return sdp
+
+    async def accept(self, answer_sdp: str) -> None:
+        await self.peer.accept(answer_sdp)
+        self._tasks = [asyncio.create_task(self._run()), asyncio.create_task(self._watch())]
+
+    # --- messages -----------------------------------------------------------------------------
+    def _hello(self) -> None:
+        self.peer.send(protocol.hello_message(self.id, self.options.codec, self.video.encoder.bitrate, self.options.mode))
+
+    def receive(self, raw) -> None:
+        """One message from the client, as it came off the channel."""
+        self.last_heard = time.monotonic()
+        self.heard = True
+        if self.messages.flooding():
+            return self._reject("too many messages: ignored")
+        try:
+            message = protocol.parse_up(raw)
+        except BadMessage as exc:
+            return self._reject(str(exc))
+        if self.scheduler.receive(message):
+            self._wake.set()
+
+    def _reject(self, why: str) -> None:
+        if self.errors.allow():
+            self.peer.send(protocol.error_message(why))
+
+    def _keyframe_requested(self) -> None:
+        """The browser lost a frame: the next frame is a keyframe, or the last again if at rest."""
+        self.keyframe_requested = True
+        self._wake.set()
+
+    # --- sampling -----------------------------------------------------------------------------
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        try:
+            while not self.closed:
+                await self._wake.wait()
+                self._wake.clear()
+                if self.scheduler.pose is None:
+                    continue
+                if self.keyframe_requested:
+                    self.keyframe_requested = False
+                    self.video.force_keyframe()
+                step = self.scheduler.next(keyframe_due=self.video.keyframe_due)
+                if step is None:
+                    continue  # converged: quiet until the pose or the options change
+                sample = await self._render(step) if isinstance(step, Render) else step.sample
+                if self.closed:
+                    continue
+                self.scheduler.sent(sample)
+                packets, text = await loop.run_in_executor(None, self.video.encode, sample, step.pose,
+                                                           self.scheduler.last_render_ms, self.scheduler.converged(sample))
+                self.peer.send(text)  # the metadata first: the frame it describes follows on the track
+                self.peer.push(packets)
+                self.video.sent()
+                self._wake.set()  # refine (or render the pose that arrived meanwhile)
+        except asyncio.CancelledError:
+            pass
+        except Exception:  # a session's fault must not reach the others
+            log.exception("session %s failed", self.id)
+            self._reject("the server's sampler failed for this session")
+            await self.close()
+
+    async def _render(self, step: Render):
+        """One render on the shared render thread(s), behind whatever is queued there, timed for
+        the cost model (queueing included: sessions take turns)."""
+        job = SampleJob(scene_path=self.options.scene_path, camera=step.camera, width=step.width, height=step.height,
+                        spp=step.spp, seed=self.video.seq)
+        t0 = time.perf_counter()
+        sample = await self.service.sample(job, previous=step.previous)
+        self.scheduler.measured(1000 * (time.perf_counter() - t0), step.spp, step.width * step.height)
+        return sample
+
+    # --- lifecycle ----------------------------------------------------------------------------
+    def _gone(self) -> None:
+        asyncio.ensure_future(self.close())
+
+    def _close_if_unconnected(self) -> None:
+        if not self.closed and (self.peer.connection_state != "connected" or not self.heard):
+            self._gone()
+
+    async def _watch(self) -> None:
+        """A client that vanished without closing (a killed tab) falls silent: release it. Until
+        its first message the connect timeout applies instead (ICE, DTLS and SCTP take a while)."""
+        timeout = protocol.PROTOCOL["limits"]["silence_timeout_s"]
+        while not self.closed:
+            await asyncio.sleep(WATCH_INTERVAL_S)
+            if self.heard and time.monotonic() - self.last_heard > timeout:
+                log.info("session %s silent for %.0f s: closing", self.id, timeout)
+                await self.close()
+
+    async def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        for task in self._tasks:
+            if task is not asyncio.current_task():
+                task.cancel()
+        self.scheduler.sample = None  # its arrays can go now
+        # what it got to, for the rare session that connects and never delivers a frame
+        reached = (f"{time.monotonic() - self.started:.1f} s; connection {self.peer.connection_state}, channel "
+                   f"{self.peer.channel_state}, pose {'received' if self.scheduler.pose else 'never received'}")
+        try:
+            await self.peer.close()
+        finally:
+            self.on_closed(self)
+        log.info("session %s closed after %d frames (%s)", self.id, self.frames_sent, reached)
