@@ -11,6 +11,8 @@ from urllib.parse import urlencode
 
 import numpy as np
 
+from srssis.bench.rows import ClientRow
+
 METHODS = {
     "srssis": "srssis (SR + present)",
     "unlit": "unlit albedo forward",
@@ -44,7 +46,7 @@ def run(page, server: str, scene: str, width: int, height: int, frames: int = 20
     return page.evaluate("(o) => window.clientCost.measure(o)", options)
 
 
-def rows_of(result: dict) -> list[dict]:
+def rows_of(result: dict) -> list[ClientRow]:
     """Table rows, each method's median and 90th percentile over all its timed frames, and its
     ratio to the SRSSIS client's median from the same run."""
     methods = result["methods"]
@@ -53,16 +55,16 @@ def rows_of(result: dict) -> list[dict]:
     for key, m in methods.items():
         times = np.asarray(m["frame_ms"], np.float64)
         ms = float(np.median(times))
-        rows.append({
-            "scene": result["scene"], "method": METHODS[key], "width": result["width"], "height": result["height"],
-            "ms_per_frame": ms, "ms_p90": float(np.percentile(times, 90)), "frames": int(times.size),
-            "ratio_to_srssis": ms / reference if reference > 0 else math.nan,
-            "draw_calls": m["calls"], "triangles": m["triangles"], "timing": result["timing"],
-        })
+        rows.append(ClientRow(
+            scene=result["scene"], method=METHODS[key], width=result["width"], height=result["height"],
+            ms_per_frame=ms, ms_p90=float(np.percentile(times, 90)), frames=int(times.size),
+            ratio_to_srssis=ms / reference if reference > 0 else math.nan,
+            draw_calls=m["calls"], triangles=m["triangles"], timing=result["timing"],
+        ))
     return rows
 
 
-def measure(page, server, scene: str, width: int, height: int, frames: int = 20, rounds: int = 3, **options) -> list[dict]:
+def measure(page, server, scene: str, width: int, height: int, frames: int = 20, rounds: int = 3, **options) -> list[ClientRow]:
     """Rows {scene, method, width, height, ms_per_frame (median), ms_p90, frames, ratio_to_srssis}
     (and draw calls, triangles, timing source) for the three clients, from one interleaved run."""
     return rows_of(run(page, server, scene, width, height, frames, rounds, **options))

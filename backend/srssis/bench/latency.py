@@ -11,6 +11,7 @@ import numpy as np
 
 from srssis.camera import Camera
 from srssis.bench.client import open_client
+from srssis.bench.rows import LatencyRow
 
 # A frame for a pose sent at or after t0 is on screen (robust to the page replacing its session).
 SHOWN = """(t0) => { const a = window.srssis.app, m = a.lastFrameMessage;
@@ -30,7 +31,7 @@ def _wait(page, script: str, arg=None, timeout: float = 60.0):
 
 
 def measure(page, server: str, scene: str, width: int, height: int, scale: float, cameras: list[Camera],
-            settle_s: float = 0.5, progress=None) -> dict:
+            settle_s: float = 0.5, progress=None) -> LatencyRow:
     """One live session; each camera is set in turn and held until the first frame for it is shown."""
     open_client(page, server, scene=scene, width=width, height=height, scale=scale, source="live")
     page.evaluate("() => window.srssis.connect()")
@@ -52,7 +53,7 @@ def measure(page, server: str, scene: str, width: int, height: int, scale: float
     finally:
         page.evaluate("() => window.srssis.disconnect()")
     med = lambda v: float(np.median(v)) if v else float("nan")  # noqa: E731
-    return {"scene": scene, "scale": scale, "width": width, "height": height, "count": len(latency),
-            "median_ms": med(latency), "p90_ms": float(np.percentile(latency, 90)) if latency else float("nan"),
-            "delta_ms": med(delta), "render_ms": med(render), "predicted_ms": med(predicted),
-            "latencies_ms": [round(v, 1) for v in latency], "session_replaced": bool(replaced)}
+    return LatencyRow(scene=scene, scale=scale, width=width, height=height, count=len(latency),
+                      median_ms=med(latency), p90_ms=float(np.percentile(latency, 90)) if latency else float("nan"),
+                      delta_ms=med(delta), render_ms=med(render), predicted_ms=med(predicted),
+                      latencies_ms=[round(v, 1) for v in latency], session_replaced=bool(replaced))

@@ -12,6 +12,7 @@ import numpy as np
 
 from srssis.camera import Camera
 from srssis.bench.metrics import mse, psnr, psnr_from_mse
+from srssis.bench.rows import OuterRow
 from srssis.twin.superres import OUTER, Params, filter_sample, seen_by_sample
 from srssis.bench.quality import View, adequate_reference, open_view, redraw, render_sample, sample_frame, show_samples, streamed_sample, view_buffers
 
@@ -52,7 +53,7 @@ def _masked_psnr(image: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
 
 
 def measure(page, server: str, sampler, view: View, spp: int, seed: int, codec_name: str, ref_spp: int,
-            ref_spp_max: int, progress=None) -> tuple[list[dict], list[tuple[str, dict, np.ndarray]]]:
+            ref_spp_max: int, progress=None) -> tuple[list[OuterRow], list[tuple[str, dict, np.ndarray]]]:
     """Rows for every move and configuration, and (title, images, reference) for the image grids."""
     present = replace(view, camera=view.aspect_camera.model_copy(update={"fov": PRESENT_FOV}))
     w, h = math.ceil(view.width / SAMPLE_SCALE), math.ceil(view.height / SAMPLE_SCALE)
@@ -76,13 +77,13 @@ def measure(page, server: str, sampler, view: View, spp: int, seed: int, codec_n
         ref, noise = adequate_reference(present, ref_spp, ref_spp_max, best, sampler=sampler)
         for (config, outer), image in images.items():
             covered, seen, engaged = masks[config]
-            rows.append({"scene": view.scene, "pose": view.pose, "move": move, "config": config, "outer": outer,
-                         "width": view.width, "height": view.height, "sample_width": w, "sample_height": h,
-                         "psnr": psnr(image, ref), "psnr_seen": _masked_psnr(image, ref, seen),
-                         "psnr_unseen": _masked_psnr(image, ref, covered & ~seen),
-                         "seen_fraction": float(seen.sum() / max(covered.sum(), 1)),
-                         "engaged_fraction": float(engaged.sum() / max(covered.sum(), 1)) if outer else 0.0,
-                         "ceiling": noise["ceiling"], "ref_spp": noise["spp"]})
+            rows.append(OuterRow(scene=view.scene, pose=view.pose, move=move, config=config, outer=outer,
+                                 width=view.width, height=view.height, sample_width=w, sample_height=h,
+                                 psnr=psnr(image, ref), psnr_seen=_masked_psnr(image, ref, seen),
+                                 psnr_unseen=_masked_psnr(image, ref, covered & ~seen),
+                                 seen_fraction=float(seen.sum() / max(covered.sum(), 1)),
+                                 engaged_fraction=float(engaged.sum() / max(covered.sum(), 1)) if outer else 0.0,
+                                 ceiling=noise["ceiling"], ref_spp=noise["spp"]))
         grids.append((f"{view.scene}, {move}", {f"{c}, outer {'on' if o else 'off'}": im for (c, o), im in images.items()}, ref))
         if progress:
             progress(move)

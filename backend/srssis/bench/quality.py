@@ -25,13 +25,14 @@ import numpy as np
 from srssis.stream import codec
 from srssis.camera import Camera
 from srssis.stream.display import to_display
-from srssis.bench.metrics import flip, psnr, psnr_noise_corrected, ssim
+from srssis.bench.metrics import display_float, flip, psnr, psnr_noise_corrected, ssim
 from srssis.bench.references import CEILING_SEEDS, cached_spp, noise_ceiling, reference_radiance, reference_sample
 from srssis.stream.sample_io import encode_sample
 from srssis.render.sampler import Sample, Sampler
 from srssis.twin.superres import SampleFrame, ViewBuffers, bilinear_irradiance
 from srssis.bench import upscale
 from srssis.bench.client import open_client, read_buffer, read_pixels, sample_message
+from srssis.bench.rows import QualityRow
 from srssis.bench.video import transmit
 
 SAMPLE_SEED = 11  # far from the references' seeds: a sample never repeats a reference's paths
@@ -69,18 +70,13 @@ class Case:
     bytes_per_frame: dict[str, int] = field(default_factory=dict)
 
 
-def display(radiance: np.ndarray) -> np.ndarray:
-    """Radiance → the display-referred image in [0, 1] that the client shows."""
-    return to_display(radiance).astype(np.float64) / 255.0
-
-
 def reference(scene, camera: Camera, width: int, height: int, spp: int, progress=None, sampler: Sampler | None = None) -> tuple[np.ndarray, dict]:
     """The mean of the two seeded references, and its noise: the ceiling of the pair plus 3 dB,
     as averaging two independent estimates halves the variance."""
     pair_stats = noise_ceiling(scene, camera, width, height, spp, progress=progress, sampler=sampler)
     pair = [reference_radiance(scene, camera, width, height, spp, seed=s) for s in CEILING_SEEDS]
     noise = {"ceiling": pair_stats["psnr"] + 10 * math.log10(2), "noise_variance": pair_stats["noise_variance"] / 2, "spp": 2 * spp}
-    return display(0.5 * (pair[0] + pair[1])), noise
+    return display_float(0.5 * (pair[0] + pair[1])), noise
 
 
 def sample_frame(sample: Sample, encoded: np.ndarray, mapping: codec.Mapping) -> SampleFrame:
@@ -150,7 +146,7 @@ def magnified_case(page, sampler: Sampler, view: View, scale: float, spp: int, s
     case.images[SRSSIS] = show_samples(page, view.scene, [message])
     case.images[NO_MSAA] = redraw(page, msaa=False)
     colour, _ = bilinear_irradiance(view_buffers(page), sample_frame(sample, received, mapping), background=view.background)
-    case.images[BILINEAR] = np.flipud(display(colour))
+    case.images[BILINEAR] = np.flipud(display_float(colour))
     case.bytes_per_frame.update({SRSSIS: size, NO_MSAA: size, BILINEAR: size})
     if direct_sampler is not None:
         direct = direct_sampler(camera, w, h, spp, seed)
@@ -169,19 +165,20 @@ def open_view(page, server: str, view: View) -> None:
     page.evaluate("(c) => window.srssis.setCamera(c)", view.aspect_camera.model_dump())
 
 
-def score(view: View, cases: list[Case], ref: np.ndarray, noise: dict, extra: dict | None = None) -> tuple[list[dict], dict]:
-    """Rows of Table 1 for these cases against this reference, and (mean, map) of FLIP by (scale, method)."""
+def score(view: View, cases: list[Case], ref: np.ndarray, noise: dict, extra: dict | None = None) -> tuple[list[QualityRow], dict]:
+    """Rows of Table 1 for these cases against this reference (each with `extra`'s keys added),
+    and (mean, map) of FLIP by (scale, method)."""
     rows, maps = [], {}
     for case in cases:
         for method, image in case.images.items():
             maps[(case.scale, method)] = flip(ref, image)
             mean_flip = maps[(case.scale, method)][0]
-            rows.append({"scene": view.scene, "pose": view.pose, "width": view.width, "height": view.height,
-                         "scale": case.scale, "method": method, "psnr": psnr(image, ref),
-                         "psnr_corrected": psnr_noise_corrected(image, ref, noise["noise_variance"]),
-                         "ssim": ssim(image, ref), "flip": mean_flip, "ceiling": noise["ceiling"], "ref_spp": noise["spp"],
-                         "sample_pixels": case.sample_pixels, "bytes_per_frame": case.bytes_per_frame.get(method),
-                         **(extra or {})})
+            rows.append(QualityRow(scene=view.scene, pose=view.pose, width=view.width, height=view.height,
+                                   scale=case.scale, method=method, psnr=psnr(image, ref),
+                                   psnr_corrected=psnr_noise_corrected(image, ref, noise["noise_variance"]),
+                                   ssim=ssim(image, ref), flip=mean_flip, ceiling=noise["ceiling"], ref_spp=noise["spp"],
+                                   sample_pixels=case.sample_pixels, bytes_per_frame=case.bytes_per_frame.get(method),
+                                   **(extra or {})))
     return rows, maps
 
 

@@ -17,7 +17,6 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
-from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -26,9 +25,11 @@ from srssis.camera import Camera
 from srssis.scene.gltf import load_gltf
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
+from srssis.scene.poses import load_poses
 from srssis.bench import client_cost, latency, outer, quality, report, stream_cost
 from srssis.bench.harness import chromium, serving
 from srssis.bench.path import bench_path
+from srssis.bench.rows import BandwidthRow, ErrorRow, ImageRow, ReferenceRow, Results, ServerRow
 from srssis import paths
 
 log = logging.getLogger(__name__)
@@ -85,30 +86,6 @@ class Settings:
 
 
 # --- scenes and poses --------------------------------------------------------------------------
-
-def load_poses(path: Path) -> dict[str, Camera]:
-    """Named cameras from a JSON file: {"poses": {name: camera}} or {name: camera}, where a camera
-    is a camera state (shared/camera.schema.json) or a look-at {"eye", "target", "fov"[, "up"]}."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise SrssisError(f"{path}: no such file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise SrssisError(f"{path}: not valid JSON ({exc})") from None
-    named = data.get("poses", data) if isinstance(data, dict) else None
-    if not isinstance(named, dict) or not named:
-        raise SrssisError(f"{path}: expected an object of named cameras")
-    poses = {}
-    for name, spec in named.items():
-        try:
-            if isinstance(spec, dict) and "eye" in spec:
-                poses[name] = registry.pose_camera(spec)
-            else:
-                poses[name] = Camera.model_validate(spec)
-        except (ValidationError, KeyError, TypeError, ValueError) as exc:
-            raise SrssisError(f"{path}: pose {name!r} is not a camera ({str(exc).splitlines()[0]})") from None
-    return poses
-
 
 @dataclass
 class BenchScene:
@@ -197,7 +174,7 @@ def _grid_path(out: Path, *parts) -> Path:
     return out / "grids" / f"{safe}.jpg"
 
 
-def _quality(page, server, sampler, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
+def _quality(page, server, sampler, scene: BenchScene, settings: Settings, results: Results, steps: Steps) -> None:
     direct = None
     if settings.direct:
         from srssis.render.direct import direct_sample
@@ -217,19 +194,19 @@ def _quality(page, server, sampler, scene: BenchScene, settings: Settings, resul
         rows, ref, noise, flips = quality.judge(view, cases, settings.ref_spp, settings.ref_spp_max,
                                             extra={"sample_spp": settings.sample_spp}, sampler=sampler)
         results["quality"] += rows
-        results["references"].append({"scene": scene.name, "pose": pose, "width": view.width, "height": view.height,
-                                      "spp": noise["spp"], "ceiling": noise["ceiling"], "margin_met": noise["margin_met"]})
+        results["references"].append(ReferenceRow(scene=scene.name, pose=pose, width=view.width, height=view.height,
+                                                  spp=noise["spp"], ceiling=noise["ceiling"], margin_met=noise["margin_met"]))
         native = cases[-1]
         for case in cases[:-1]:
             path = _grid_path(settings.out, scene.name, pose, f"x{case.scale:g}")
             shown = {**case.images, **native.images}
             known = {m: flips[(case.scale, m)] for m in case.images} | {m: flips[(native.scale, m)] for m in native.images}
             report.image_grid(shown, ref, path, f"{scene.name} ({pose}), ×{case.scale:g}", known)
-            results["images"].append({"scene": scene.name, "pose": pose, "scale": case.scale, "path": str(path.relative_to(settings.out))})
+            results["images"].append(ImageRow(scene=scene.name, pose=pose, scale=case.scale, path=str(path.relative_to(settings.out))))
         steps.done()
 
 
-def _outer(page, server, sampler, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
+def _outer(page, server, sampler, scene: BenchScene, settings: Settings, results: Results, steps: Steps) -> None:
     pose = next(iter(scene.poses))
     view = scene.view(pose, settings.width, settings.height)
     rows, grids = outer.measure(page, server, sampler, view, settings.sample_spp, settings.seed, settings.codec,
@@ -238,19 +215,19 @@ def _outer(page, server, sampler, scene: BenchScene, settings: Settings, results
     for title, images, ref in grids:
         path = _grid_path(settings.out, "outer", title)
         report.image_grid(images, ref, path, title)
-        results["images"].append({"scene": scene.name, "pose": pose, "scale": outer.SAMPLE_SCALE, "path": str(path.relative_to(settings.out)),
-                                  "table": "outer"})
+        results["images"].append(ImageRow(scene=scene.name, pose=pose, scale=outer.SAMPLE_SCALE,
+                                          path=str(path.relative_to(settings.out)), table="outer"))
 
 
-def _streams(sampler, scene: BenchScene, cameras: list[Camera], settings: Settings, results: dict) -> None:
+def _streams(sampler, scene: BenchScene, cameras: list[Camera], settings: Settings, results: Results) -> None:
     bandwidth, server = stream_cost.measure(sampler, cameras, settings.width, settings.height, settings.scales, settings.path_spp,
                                             settings.fps, settings.interpolated, settings.codec)
-    extra = {"scene": scene.name, "frames": len(cameras), "fps": settings.fps}
-    results["bandwidth"] += [{**extra, **r, "kbit_per_s": 8 * r["bytes_per_s"] / 1000} for r in bandwidth]
-    results["server"] += [{**extra, **r} for r in server]
+    path_run = {"scene": scene.name, "frames": len(cameras), "fps": settings.fps}  # first in each row
+    results["bandwidth"] += [BandwidthRow(**path_run, **r, kbit_per_s=8 * r["bytes_per_s"] / 1000) for r in bandwidth]
+    results["server"] += [ServerRow(**path_run, **r) for r in server]
 
 
-def _attempt(results: dict, what: str, scene: BenchScene, measure) -> None:
+def _attempt(results: Results, what: str, scene: BenchScene, measure) -> None:
     """One table's measurement of one scene; a failure is reported (errors, notes), not fatal:
     the other tables and scenes are still measured."""
     try:
@@ -258,11 +235,11 @@ def _attempt(results: dict, what: str, scene: BenchScene, measure) -> None:
     except Exception as exc:  # noqa: BLE001 - whatever broke, the rest of the run is still worth having
         log.exception("bench: %s of %s failed", what, scene.name)
         message = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-        results["errors"].append({"scene": scene.name, "table": what, "error": message})
+        results["errors"].append(ErrorRow(scene=scene.name, table=what, error=message))
         results["notes"].append(f"{what} of {scene.name} was not measured: {message}")
 
 
-def _scene(context, server, scene: BenchScene, settings: Settings, results: dict, steps: Steps) -> None:
+def _scene(context, server, scene: BenchScene, settings: Settings, results: Results, steps: Steps) -> None:
     sampler = Sampler(scene.data)
     # a fresh tab per scene: a long-lived one piles up WebGL contexts and media players
     page = context.new_page()
@@ -297,14 +274,14 @@ def _browser():
         yield context
 
 
-def run(settings: Settings, console: Console | None = None) -> dict:
+def run(settings: Settings, console: Console | None = None) -> Results:
     """Measure everything the settings ask for; write the report; return the results."""
     console = console or Console(stderr=True)
     scenes = [bench_scene(arg, settings) for arg in settings.scenes]
     settings.out.mkdir(parents=True, exist_ok=True)
-    results = {"settings": {**{k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()}},
-               "quality": [], "references": [], "outer": [], "bandwidth": [], "server": [], "client": [], "latency": [],
-               "images": [], "errors": [], "notes": list(NOTES)}
+    results = Results(settings={k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()},
+                      quality=[], references=[], outer=[], bandwidth=[], server=[], client=[], latency=[], images=[],
+                      errors=[], notes=list(NOTES))
     t0 = time.monotonic()
     columns = (TextColumn("[bold]bench[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("{task.description}"))
     with _browser() as context, Progress(*columns, console=console) as progress:

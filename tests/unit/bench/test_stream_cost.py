@@ -1,8 +1,10 @@
 """Bandwidth and server cost along a camera path, on a tiny render of the built-in Cornell box."""
 
 import numpy as np
+import pytest
 
 from srssis.bench.path import path_cameras
+from srssis.bench.rows import BandwidthRow, ServerRow
 from srssis.bench.stream_cost import measure
 from srssis.scene.gltf import load_gltf
 from srssis.render.sampler import Sampler
@@ -20,12 +22,25 @@ def test_the_bench_path_is_smooth_and_ends_on_its_keyframes():
     assert max(steps) < 0.1  # no jumps between display frames
 
 
-def test_irradiance_streams_are_cheaper_than_native_and_shrink_with_magnification():
+@pytest.fixture(scope="module")
+def measured():
     scene = load_gltf(registry.builtin_path("cornell"))
     cams = path_cameras(scene, fps=30)[:12]
-    bandwidth, server = measure(Sampler(scene), cams, 96, 96, [2, 4], spp=4)
+    return measure(Sampler(scene), cams, 96, 96, [2, 4], spp=4)
+
+
+def test_irradiance_streams_are_cheaper_than_native_and_shrink_with_magnification(measured):
+    bandwidth, server = measured
     bps = {(r["scale"], r["interpolation"]): r["bytes_per_s"] for r in bandwidth}
     assert bps[(2, False)] < bps[(1, False)] and bps[(4, False)] < bps[(2, False)]
     assert bps[(4, True)] < bps[(4, False)]  # interpolation sends a quarter of the frames
     ms = {r["scale"]: r["ms_per_frame"] for r in server}
     assert ms[4] < ms[1]
+
+
+def test_rows_have_their_types_keys_in_order(measured):
+    """What results.json holds: the row types' keys, in the order they are declared (the bench adds
+    scene, frames, fps and kbit_per_s)."""
+    for rows, kind in zip(measured, (BandwidthRow, ServerRow)):
+        declared = [k for k in kind.__annotations__ if k in kind.__required_keys__]
+        assert all(list(r) == declared for r in rows), kind.__name__

@@ -1,0 +1,168 @@
+"""The bench's rows: one TypedDict per table, made by the measuring modules (quality, outer,
+stream_cost, client_cost, latency, run) and read by the report (srssis.bench.report).
+
+A row is a plain dict, so `results.json` is the rows as they are (keys in the order written here,
+which is the order the producers fill them). The report reads rows with `.get`: a row loaded from
+an older or partial results.json may lack any key.
+"""
+
+# no `from __future__ import annotations`: TypedDict must see NotRequired[...] itself (Python 3.11)
+from typing import Any, NotRequired, TypedDict
+
+# the methods of Tables 4 and 5 (the report finds the native row of each scene by these)
+IRRADIANCE_STREAM = "srssis irradiance"
+NATIVE_STREAM = "pixel streaming (native radiance)"
+SERVER_SAMPLE = "srssis sample"
+SERVER_NATIVE = "native radiance"
+
+
+class QualityRow(TypedDict):
+    """Table 1: one method's image of one view at one magnification, against the view's reference."""
+
+    scene: str
+    pose: str
+    width: int
+    height: int
+    scale: float  # 1 for native pixel streaming
+    method: str
+    psnr: float
+    psnr_corrected: float  # PSNR less the reference's own noise (srssis.bench.metrics.psnr_noise_corrected)
+    ssim: float
+    flip: float  # mean LDR-FLIP
+    ceiling: float  # the reference's noise ceiling, dB
+    ref_spp: int
+    sample_pixels: int
+    bytes_per_frame: int | None  # the streamed frame's size
+    sample_spp: NotRequired[int]  # what the bench adds to every row of a run
+
+
+class ReferenceRow(TypedDict):
+    """Table 1's reference of one view."""
+
+    scene: str
+    pose: str
+    width: int
+    height: int
+    spp: int
+    ceiling: float
+    margin_met: bool  # the ceiling stands srssis.bench.quality.CEILING_MARGIN_DB above the best figure
+
+
+class OuterRow(TypedDict):
+    """Table 2: the outer filter on or off after one move, in one FOV configuration."""
+
+    scene: str
+    pose: str
+    move: str
+    config: str
+    outer: bool
+    width: int
+    height: int
+    sample_width: int
+    sample_height: int
+    psnr: float
+    psnr_seen: float  # over the pixels the sample saw
+    psnr_unseen: float  # over the covered pixels it did not
+    seen_fraction: float
+    engaged_fraction: float  # where the outer ring engaged (0 with it off)
+    ceiling: float
+    ref_spp: int
+
+
+class BandwidthRow(TypedDict):
+    """Table 4: one stream over the scene's camera path (scene, frames, fps and kbit_per_s are
+    added by the bench to what srssis.bench.stream_cost measures)."""
+
+    scene: NotRequired[str]
+    frames: NotRequired[int]
+    fps: NotRequired[float]
+    method: str  # IRRADIANCE_STREAM or NATIVE_STREAM
+    scale: float
+    interpolation: bool
+    bytes_per_s: float
+    ratio_to_native: float
+    kbit_per_s: NotRequired[float]
+
+
+class ServerRow(TypedDict):
+    """Table 5: the server's median render time per frame over the camera path."""
+
+    scene: NotRequired[str]
+    frames: NotRequired[int]
+    fps: NotRequired[float]
+    method: str  # SERVER_SAMPLE or SERVER_NATIVE
+    scale: float
+    width: int
+    height: int
+    spp: int
+    ms_per_frame: float
+    ratio_to_native: float
+
+
+class ClientRow(TypedDict):
+    """Table 3: one client's frame time, from one interleaved run of web/bench/client-cost.html."""
+
+    scene: str
+    method: str
+    width: int
+    height: int
+    ms_per_frame: float  # median
+    ms_p90: float
+    frames: int
+    ratio_to_srssis: float
+    draw_calls: Any
+    triangles: Any
+    timing: Any  # the page's timing source
+
+
+class LatencyRow(TypedDict):
+    """Latency: pose sent → first frame shown over one live session, against eq. 13."""
+
+    scene: str
+    scale: float
+    width: int
+    height: int
+    count: int
+    median_ms: float
+    p90_ms: float
+    delta_ms: float  # the sampling interval Δ
+    render_ms: float
+    predicted_ms: float  # Δ + render
+    latencies_ms: list[float]
+    session_replaced: bool
+
+
+class ImageRow(TypedDict):
+    """An image grid the report links to, its path relative to the output folder."""
+
+    scene: str
+    pose: str
+    scale: float
+    path: str
+    table: NotRequired[str]  # "outer" for Table 2's grids; absent for Table 1's
+
+
+class ErrorRow(TypedDict):
+    """A table of a scene that failed to be measured."""
+
+    scene: str
+    table: str
+    error: str
+
+
+class Results(TypedDict, total=False):
+    """What `srssis bench` measured: results.json, and what the report is written from."""
+
+    settings: dict[str, Any]
+    quality: list[QualityRow]
+    references: list[ReferenceRow]
+    outer: list[OuterRow]
+    bandwidth: list[BandwidthRow]
+    server: list[ServerRow]
+    client: list[ClientRow]
+    latency: list[LatencyRow]
+    images: list[ImageRow]
+    errors: list[ErrorRow]
+    notes: list[str]
+    machine: dict[str, Any]
+    versions: dict[str, Any]
