@@ -16,11 +16,23 @@ facts in shared/FACTS.md hold for aiortc 1.16–1.17).
   the next periodic keyframe (or, at rest, never: a converged view sends nothing more).
   `RTCRtpSender._handle_rtcp_packet` calls `self._send_keyframe()` on PLI/FIR; that method is
   wrapped to call back as well.
+- `whole_dtls_records`: the OpenSSL bundled with `cryptography` offers a post-quantum hybrid key
+  share (X25519MLKEM768), so a DTLS ClientHello is about 3.3 kB and a DTLS 1.3 server flight
+  2.1 kB. aiortc hands OpenSSL's output to the network in 1,500-byte slices read from a memory
+  BIO (`RTCDtlsTransport._write_ssl`, once per call), so records were cut in two across
+  datagrams, or left behind in the BIO until the next retransmission. A DTLS peer reads each
+  datagram on its own (RFC 9147 §4.3: a record never spans datagrams), so Chromium dropped the
+  pieces: aiortc as DTLS client never connected (nor did two aiortc peers), and as DTLS server
+  1 handshake in 146 never completed. Fixed at the root, as other stacks do: the key-share
+  groups are the classical X25519 and P-256 (`SSL_CTX_set1_curves_list`, so a ClientHello is
+  about 300 bytes and a server flight about 1 kB), and everything OpenSSL wrote is drained and
+  sent as datagrams of whole records, at most `DTLS_DATAGRAM_BYTES` each.
 """
 
 from __future__ import annotations
 
 import logging
+import struct
 from typing import Callable
 
 log = logging.getLogger(__name__)
@@ -51,3 +63,78 @@ def on_keyframe_request(sender, callback: Callable[[], None]) -> bool:
 
     sender._send_keyframe = requested
     return True
+
+
+DTLS_GROUPS = b"X25519:P-256"
+DTLS_DATAGRAM_BYTES = 1200  # below any path MTU WebRTC meets; OpenSSL's records here are ≤ 256 bytes
+
+
+def dtls_records(data: bytes) -> list[bytes]:
+    """The DTLS records in a stream of them (what OpenSSL wrote to its memory BIO), whole. Headers:
+    content types 20–31 have the 13-byte DTLS 1.2 header (length in its last two bytes); 32–63
+    are DTLS 1.3's unified header (RFC 9147 §4: 0b001CSLEE; C, a connection id, is never
+    negotiated here; S, a 16-bit sequence number; L, a length). Anything else, or a record with
+    no length, runs to the end."""
+    records, i = [], 0
+    while i < len(data):
+        first, size = data[i], len(data) - i
+        if 20 <= first <= 31 and size >= 13:
+            size = min(size, 13 + struct.unpack_from("!H", data, i + 11)[0])
+        elif 32 <= first <= 63 and not first & 0x10 and first & 0x04:
+            header = 1 + (2 if first & 0x08 else 1)
+            if size >= header + 2:
+                size = min(size, header + 2 + struct.unpack_from("!H", data, i + header)[0])
+        records.append(data[i : i + size])
+        i += size
+    return records
+
+
+def dtls_datagrams(data: bytes, limit: int = DTLS_DATAGRAM_BYTES) -> list[bytes]:
+    """Whole records packed into datagrams of at most `limit` bytes (a record longer than that,
+    which OpenSSL does not write here, goes alone rather than cut)."""
+    datagrams, current = [], b""
+    for record in dtls_records(data):
+        if current and len(current) + len(record) > limit:
+            datagrams.append(current)
+            current = b""
+        current += record
+    return datagrams + ([current] if current else [])
+
+
+def whole_dtls_records() -> None:
+    """Classical key shares and whole-record datagrams for every DTLS transport of this process
+    (idempotent)."""
+    from aiortc import rtcdtlstransport
+    from cryptography.hazmat.bindings.openssl.binding import Binding
+    from OpenSSL import SSL
+
+    certificate, transport = rtcdtlstransport.RTCCertificate, rtcdtlstransport.RTCDtlsTransport
+    if getattr(transport, "_srssis_whole_records", False):
+        return
+    create_context = certificate._create_ssl_context
+
+    def classical_context(self, srtp_profiles):
+        context = create_context(self, srtp_profiles)
+        if Binding.lib.SSL_CTX_set1_curves_list(context._context, DTLS_GROUPS) != 1:
+            raise RuntimeError(f"OpenSSL refused the DTLS groups {DTLS_GROUPS!r}")
+        return context
+
+    async def write_whole_records(self) -> None:
+        written = []
+        while True:
+            try:
+                chunk = self._ssl.bio_read(65536)
+            except SSL.Error:  # WantReadError: the BIO is empty
+                break
+            if not chunk:
+                break
+            written.append(chunk)
+        for datagram in dtls_datagrams(b"".join(written)):
+            await self.transport._send(datagram)
+            # aiortc's own counters (getStats), name-mangled in the class
+            self._RTCDtlsTransport__tx_bytes += len(datagram)
+            self._RTCDtlsTransport__tx_packets += 1
+
+    certificate._create_ssl_context = classical_context
+    transport._write_ssl = write_whole_records
+    transport._srssis_whole_records = True

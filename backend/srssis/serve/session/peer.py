@@ -1,8 +1,8 @@
 """A session's WebRTC side (aiortc): one peer connection with a send-only video track, fed with
 packets the server encoded itself, and the "control" data channel. Signalling: the server offers
-and the browser answers; with aiortc answering, it takes the DTLS client role and Chromium 156
-never answers its handshake (measured here); offering, aiortc is the DTLS server and it connects.
-The peer connection is built on `offer()`, not before."""
+and the browser answers, so aiortc takes the DTLS server role (before `rtc_compat.whole_dtls_records`,
+aiortc as DTLS client never connected to Chromium; both roles connect now, and a test holds
+both). The peer connection is built on `offer()`, not before."""
 
 from __future__ import annotations
 
@@ -12,7 +12,9 @@ from typing import Callable
 from aiortc import MediaStreamTrack, RTCPeerConnection, RTCRtpSender, RTCSessionDescription
 
 from srssis.serve import protocol
-from srssis.serve.rtc_compat import on_keyframe_request
+from srssis.serve.rtc_compat import on_keyframe_request, whole_dtls_records
+
+whole_dtls_records()  # before any peer connection exists: see rtc_compat
 
 MIME = {"h264": "video/H264", "vp8": "video/VP8"}
 GONE = ("failed", "closed", "disconnected")
