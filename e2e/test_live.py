@@ -210,12 +210,12 @@ def test_a_frame_without_its_metadata_is_dropped_not_mismatched(page, server):
             if (m.type === 'frame' && m.seq % 3 === 2) { window.lost.push(m.seq); return; }
             original(text);
         };
-        const onFrame = live.onFrame;
-        live.onFrame = (texture, lookup) => onFrame(texture, (seq) => {
-            const message = lookup(seq);
+        const match = live.match.bind(live);  // seq: the code the frame's own pixels carry
+        live.match = (seq) => {
+            const message = match(seq);
             if (message) window.shown.push([seq, message.seq]);
             return message;
-        });
+        };
     }""")
     _wait(page, lambda s: s["framesDropped"] >= 2, timeout=90, what="frames without metadata")
     lost, shown = page.evaluate("() => [window.lost, window.shown]")

@@ -39,3 +39,35 @@ export function projectToWindow(state, points, width, height) {
     return [((v.x + 1) * width) / 2, ((v.y + 1) * height) / 2, (v.z + 1) / 2];
   });
 }
+
+// A view camera on a canvas of width x height: the state's pose and lens, the canvas's aspect,
+// its matrices recomposed from position/quaternion/scale from now on (controls may move it).
+export function setViewCamera(camera, state, width, height) {
+  applyCameraState(camera, state);
+  camera.aspect = width / height;
+  camera.updateProjectionMatrix();
+  camera.matrixAutoUpdate = true;
+  return camera;
+}
+
+// A pose that frames an object from +z (for scenes without a pose of their own).
+export function framingPose(object) {
+  const box = new THREE.Box3().setFromObject(object);
+  const c = box.getCenter(new THREE.Vector3());
+  const cam = new THREE.PerspectiveCamera(50, 1, 0.05, 1000);
+  cam.position.copy(c).add(new THREE.Vector3(0, 0, box.getSize(new THREE.Vector3()).length()));
+  cam.lookAt(c);
+  return cameraState(cam);
+}
+
+// A point `distance` ahead of the camera (an orbit target that keeps the camera's view).
+export function targetAhead(camera, distance = 3) {
+  const forward = new THREE.Vector3(0, 0, -1).applyQuaternion(camera.quaternion);
+  return camera.position.clone().add(forward.multiplyScalar(distance));
+}
+
+// A key that changes whenever the camera's pose or fov does.
+export function cameraKey(camera) {
+  camera.updateMatrixWorld();
+  return camera.matrixWorld.elements.join(',') + camera.fov;
+}

@@ -1,5 +1,6 @@
-// Sample source and store: sample frames (encoded irradiance + metadata) come in, the two latest
-// are kept decoded with their G-buffers, ready for the super-resolution pass.
+// The sample store: sample frames (encoded irradiance + metadata) come in from a source
+// (web/sources/), the two latest are kept decoded with their G-buffers, ready for the
+// super-resolution pass.
 import * as THREE from 'three';
 import { cameraFromState } from './camera.js';
 
@@ -15,23 +16,6 @@ export async function textureFromEncoded(encoded) {
   texture.generateMipmaps = false;
   texture.needsUpdate = true;
   return texture;
-}
-
-// The still-frame source: asks the server to render one sample for a camera (POST /api/sample).
-export class StillSampleSource {
-  constructor(sceneName) {
-    this.sceneName = sceneName;
-  }
-
-  async request(cameraState, width, height, { spp = 16, seed = 0 } = {}) {
-    const response = await fetch('/api/sample', {
-      method: 'POST',
-      headers: { 'Content-Type': 'application/json' },
-      body: JSON.stringify({ scene: this.sceneName, camera: cameraState, width, height, spp, seed }),
-    });
-    if (!response.ok) throw new Error(`sample request failed: HTTP ${response.status} ${await response.text()}`);
-    return response.json();
-  }
 }
 
 export class SampleStore {

@@ -12,6 +12,17 @@ export async function loadScene(url) {
   return { gltf, scene, poses: posesOf(gltf), info: describe(gltf) };
 }
 
+// The scene's default pose: the one named "default", else its first, else null.
+export function defaultPose(loaded) {
+  return loaded.poses.default || Object.values(loaded.poses)[0] || null;
+}
+
+// The background radiance (linear RGB) of the scene's constant environment, else black.
+export function environmentColour(info) {
+  const env = info.extras?.environment;
+  return env?.type === 'constant' ? env.color.map((c) => c * (env.strength ?? 1)) : [0, 0, 0];
+}
+
 // glTF cameras are the scene's named poses, as on the server (srssis.scene.gltf).
 function posesOf(gltf) {
   const poses = {};

@@ -28,3 +28,9 @@ export async function loadShaders(names) {
   const sources = await Promise.all(names.map((n) => loadShader(n)));
   return Object.fromEntries(names.map((n, i) => [n, sources[i]]));
 }
+
+// A loaded shader's source, or an error that names the pass that did not list it in its `shaders`.
+export function shaderSource(shaders, name, pass) {
+  if (typeof shaders[name] !== 'string') throw new Error(`${pass.name}: shader ${name} not loaded (list it in ${pass.name}.shaders)`);
+  return shaders[name];
+}

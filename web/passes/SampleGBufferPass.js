@@ -1,14 +1,18 @@
 // Sample G-buffer pass: rasterizes world normal and view depth from a sample's camera at the
 // sample's resolution, so pixel (i, j) is the server's ray (i, H - 1 - j) (WebGL rows run up).
 import * as THREE from 'three';
+import { shaderSource } from '../shaders.js';
 import { floatTarget } from './targets.js';
 
 export class SampleGBufferPass {
+  static shaders = ['sample_gbuffer.vert.glsl', 'sample_gbuffer.frag.glsl'];
+
   constructor(shaders, slots = 2) {
+    const [vertex, fragment] = SampleGBufferPass.shaders;
     this.material = new THREE.ShaderMaterial({
       glslVersion: THREE.GLSL3,
-      vertexShader: shaders['sample_gbuffer.vert.glsl'],
-      fragmentShader: shaders['sample_gbuffer.frag.glsl'],
+      vertexShader: shaderSource(shaders, vertex, SampleGBufferPass),
+      fragmentShader: shaderSource(shaders, fragment, SampleGBufferPass),
       side: THREE.DoubleSide, // Mitsuba's rays hit both sides of a surface
     });
     this.targets = Array.from({ length: slots }, () => floatTarget(1, 1, { depthBuffer: true }));

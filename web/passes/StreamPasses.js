@@ -1,36 +1,30 @@
 // Passes on the live video frame itself: reading the sequence code it carries, and showing it as
-// is (pixel-streaming mode).
+// is (pixel-streaming mode). Neither has a size of its own.
 import * as THREE from 'three';
-import { FullScreenQuad } from 'three/addons/postprocessing/Pass.js';
+import { FullscreenPass } from './FullscreenPass.js';
 
-export class CodeReadPass {
+export class CodeReadPass extends FullscreenPass {
+  static fragmentShader = 'code.frag.glsl';
+
+  // stream: shared/constants.json "stream"
   constructor(shaders, stream) {
+    super(shaders, {
+      frame: { value: null }, codeRows: { value: stream.code_rows }, codeBits: { value: stream.code_bits },
+      calibrationRows: { value: stream.calibration_rows }, calibrationPatches: { value: stream.calibration.length },
+    });
     this.bits = stream.code_bits;
+    this.codes = 2 ** stream.code_bits; // distinct codes: sequence numbers are read modulo this
     this.calibration = stream.calibration;
     this.width = this.bits + this.calibration.length;
-    this.material = new THREE.RawShaderMaterial({
-      glslVersion: THREE.GLSL3,
-      vertexShader: shaders['fullscreen.vert.glsl'],
-      fragmentShader: shaders['code.frag.glsl'],
-      uniforms: {
-        frame: { value: null }, codeRows: { value: stream.code_rows }, codeBits: { value: stream.code_bits },
-        calibrationRows: { value: stream.calibration_rows }, calibrationPatches: { value: stream.calibration.length },
-      },
-      depthTest: false,
-      depthWrite: false,
-    });
-    this.quad = new FullScreenQuad(this.material);
     this.target = new THREE.WebGLRenderTarget(this.width, 1, { depthBuffer: false });
     this.pixels = new Uint8Array(this.width * 4);
     this.colourError = null; // the largest byte error on the calibration patches of the last frame read
   }
 
-  setSize() {}
-
+  // The frame's sequence number (modulo `codes`); sets colourError.
   read(renderer, texture) {
-    this.material.uniforms.frame.value = texture;
-    renderer.setRenderTarget(this.target);
-    this.quad.render(renderer);
+    this.uniforms.frame.value = texture;
+    this.draw(renderer, this.target);
     renderer.setRenderTarget(null);
     renderer.readRenderTargetPixels(this.target, 0, 0, this.width, 1, this.pixels);
     let value = 0;
@@ -44,35 +38,20 @@ export class CodeReadPass {
 
   dispose() {
     this.target.dispose();
-    this.material.dispose();
-    this.quad.dispose();
+    super.dispose();
   }
 }
 
-export class PixelStreamPass {
-  constructor(shaders) {
-    this.material = new THREE.RawShaderMaterial({
-      glslVersion: THREE.GLSL3,
-      vertexShader: shaders['fullscreen.vert.glsl'],
-      fragmentShader: shaders['blit.frag.glsl'],
-      uniforms: { frame: { value: null }, contentSize: { value: new THREE.Vector2(1, 1) } },
-      depthTest: false,
-      depthWrite: false,
-    });
-    this.quad = new FullScreenQuad(this.material);
-  }
+export class PixelStreamPass extends FullscreenPass {
+  static fragmentShader = 'blit.frag.glsl';
 
-  setSize() {}
+  constructor(shaders) {
+    super(shaders, { frame: { value: null }, contentSize: { value: new THREE.Vector2(1, 1) } });
+  }
 
   render(renderer, texture, width, height) {
-    this.material.uniforms.frame.value = texture;
-    this.material.uniforms.contentSize.value.set(width, height);
-    renderer.setRenderTarget(null);
-    this.quad.render(renderer);
-  }
-
-  dispose() {
-    this.material.dispose();
-    this.quad.dispose();
+    this.uniforms.frame.value = texture;
+    this.uniforms.contentSize.value.set(width, height);
+    this.draw(renderer, null);
   }
 }

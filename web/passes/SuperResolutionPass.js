@@ -1,6 +1,9 @@
 // Super-resolution forward pass: the scene rasterized at display resolution with MSAA, every
-// fragment lit by the joint bilateral filter of the two latest samples' irradiance.
+// fragment lit by the joint bilateral filter of the two latest samples' irradiance. The scene
+// keeps its own materials: the pass puts its ShaderMaterials on the meshes for its own render only.
 import * as THREE from 'three';
+import { shaderSource } from '../shaders.js';
+import { readTargetFloats } from '../readback.js';
 import { floatTarget } from './targets.js';
 
 export const OUTPUT = { colour: 0, position: 1, normal: 2, albedo: 3, emissive: 4, irradiance: 5, filter: 6 };
@@ -33,17 +36,16 @@ function sampleUniforms() {
 }
 
 export class SuperResolutionPass {
+  static shaders = ['superres.vert.glsl', 'superres.frag.glsl'];
+
   constructor(scene, shaders) {
     this.scene = scene;
-    this.shaders = shaders;
+    [this.vertexShader, this.fragmentShader] = SuperResolutionPass.shaders.map((n) => shaderSource(shaders, n, SuperResolutionPass));
     this.uniforms = sampleUniforms();
-    this.originals = new Map();
-    this.materials = new Map();
-    scene.traverse((object) => {
-      if (!object.isMesh) return;
-      this.originals.set(object, object.material);
-      object.material = this.materialFor(object.material);
-    });
+    this.materials = new Map(); // glTF material -> its ShaderMaterial
+    // {mesh, material: its ShaderMaterial, own: the mesh's material, kept while render() runs}
+    this.meshes = [];
+    scene.traverse((object) => object.isMesh && this.meshes.push({ mesh: object, material: this.materialFor(object.material), own: null }));
     this.target = null;
     this.readTarget = null;
     this.setSize(1, 1, 4);
@@ -55,8 +57,8 @@ export class SuperResolutionPass {
       const emissive = (source.emissive || new THREE.Color(0, 0, 0)).clone().multiplyScalar(source.emissiveIntensity ?? 1);
       this.materials.set(source, new THREE.ShaderMaterial({
         glslVersion: THREE.GLSL3,
-        vertexShader: this.shaders['superres.vert.glsl'],
-        fragmentShader: this.shaders['superres.frag.glsl'],
+        vertexShader: this.vertexShader,
+        fragmentShader: this.fragmentShader,
         side: source.side,
         uniforms: {
           ...this.uniforms,
@@ -120,7 +122,15 @@ export class SuperResolutionPass {
     renderer.setRenderTarget(target);
     renderer.setClearColor(0x000000, 0);
     renderer.clear();
-    renderer.render(this.scene, camera);
+    for (const m of this.meshes) {
+      m.own = m.mesh.material;
+      m.mesh.material = m.material;
+    }
+    try {
+      renderer.render(this.scene, camera);
+    } finally {
+      for (const m of this.meshes) m.mesh.material = m.own;
+    }
     renderer.setRenderTarget(null);
     this.scene.background = background;
     return target.texture;
@@ -129,14 +139,10 @@ export class SuperResolutionPass {
   // A float readout of one output at pixel centres (no MSAA), rows bottom-up.
   read(renderer, camera, outputMode) {
     this.render(renderer, camera, outputMode, this.readTarget);
-    const { width, height } = this.readTarget;
-    const out = new Float32Array(width * height * 4);
-    renderer.readRenderTargetPixels(this.readTarget, 0, 0, width, height, out);
-    return out;
+    return readTargetFloats(renderer, this.readTarget);
   }
 
   dispose() {
-    for (const [object, material] of this.originals) object.material = material;
     this.materials.forEach((m) => m.dispose());
     this.target?.dispose();
     this.readTarget?.dispose();

@@ -1,4 +1,4 @@
-// Reads what a video frame carries under its image (srssis.stream.with_code): fragment i < bits
+// Reads what a video frame carries under its image (srssis.stream.encoder.with_code): fragment i < bits
 // of a (bits + patches) x 1 target is code cell i (black or white) at the strip's middle row;
 // fragment bits + j is calibration patch j's centre, as decoded.
 precision highp float;

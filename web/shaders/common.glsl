@@ -1,5 +1,5 @@
-// Shared maths of the client's passes; the NumPy twin is backend/srssis/superres.py and
-// srssis.display / srssis.codec. Constants arrive as uniforms from shared/constants.json.
+// Shared maths of the client's passes; the NumPy twin is backend/srssis/twin/superres.py and
+// srssis.stream.display / srssis.stream.codec. Constants arrive as uniforms from shared/constants.json.
 
 const int FILTER_NONE = 0;
 const int FILTER_INNER = 1;
@@ -13,7 +13,7 @@ vec3 decodeIrradiance(vec3 bytes, float a, float b) {
   return (exp(bytes * lnb) - 1.0) / (255.0 * lnb);
 }
 
-// Narkowicz's ACES fit, then the sRGB transfer function (srssis.display).
+// Narkowicz's ACES fit, then the sRGB transfer function (srssis.stream.display).
 vec3 tonemap(vec3 x) {
   x = max(x, 0.0);
   return clamp(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);

@@ -1,5 +1,5 @@
 // Resolved forward-pass colour -> canvas: background where nothing was drawn, then the display
-// transform both halves share (srssis.display), or a diagnostic view.
+// transform both halves share (srssis.stream.display), or a diagnostic view.
 precision highp float;
 precision highp sampler2D;
 

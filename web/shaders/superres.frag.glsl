@@ -1,7 +1,7 @@
 // Super-resolution forward pass (paper sec. 3.3-3.5, Alg. 1 with line 10 fixed, eq. 5-8, 11-12).
 // Per fragment: reproject into the two latest samples, joint bilateral filter of their irradiance
 // (inner 3x3 window + self-adaptive outer ring), interpolate, colour = emissive + albedo * I.
-// NumPy twin: backend/srssis/superres.py (filter_sample, blend_samples).
+// NumPy twin: backend/srssis/twin/superres.py (filter_sample, blend_samples).
 precision highp float;
 precision highp sampler2D;
 

@@ -1,23 +1,33 @@
 // The live sample source: a WebRTC session with the server. Poses go up the "control" data
 // channel, frame metadata comes down it, sample frames come down the video track. Every video
 // frame carries its own sequence number (a code strip under the image, read on the GPU), so a
-// decoded frame is applied with the metadata sent for that very frame, or not at all.
+// decoded frame is applied with the metadata sent for that very frame, or not at all: the source
+// reads each frame's code itself (through the CodeReadPass it is given), matches it to the
+// metadata and emits onFrame(texture, message) for a matched frame only, counting what it sees.
+// The reconnect policy is not here: see session-controller.js.
 import * as THREE from 'three';
+
+const ICE_WAIT_MS = 5000; // what ICE gathered by then is offered
+const CHANNEL_OPEN_TIMEOUT_MS = 20000;
+const KEPT_SEQS = 64; // metadata awaiting its frame, and applied seqs remembered, at most
 
 function waitForIce(pc) {
   if (pc.iceGatheringState === 'complete') return Promise.resolve();
   return new Promise((resolve) => {
     const check = () => pc.iceGatheringState === 'complete' && resolve();
     pc.addEventListener('icegatheringstatechange', check);
-    setTimeout(resolve, 5000); // what was gathered by then is offered
+    setTimeout(resolve, ICE_WAIT_MS);
   });
 }
 
 export class LiveSampleSource {
-  // handlers: onFrame(texture, message, seq) for a matched frame; onMessage(message) for the others
+  // handlers: onFrame(texture, message) for a matched frame; onMessage(message) for every valid
+  // message; onState(state) for 'open', 'failed', 'disconnected' and 'closed'.
   // protocol: shared/protocol.json, whose "down" messages' required fields are checked on arrival
-  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, protocol, onFrame, onMessage, onState }) {
-    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, protocol, onFrame, onMessage, onState });
+  // codePass, renderer: read each frame's code (codePass.codes distinct codes: seqs modulo that)
+  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, protocol, codePass, renderer, onFrame, onMessage, onState }) {
+    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, protocol, codePass, renderer, onFrame, onMessage, onState });
+    this.codes = codePass.codes;
     this.invalid = 0;
     this.metas = new Map(); // seq -> frame message, until its video frame is shown
     this.counts = { received: 0, matched: 0, dropped: 0, duplicates: 0, skipped: 0 };
@@ -52,7 +62,7 @@ export class LiveSampleSource {
         if (this.channel.readyState === 'open') resolve();
         else this.channel.onopen = () => resolve();
       };
-      setTimeout(() => reject(new Error('the data channel did not open')), 20000);
+      setTimeout(() => reject(new Error('the data channel did not open')), CHANNEL_OPEN_TIMEOUT_MS);
     });
     this.video = document.createElement('video');
     this.video.muted = true;
@@ -93,11 +103,11 @@ export class LiveSampleSource {
       return;
     }
     if (message.type === 'frame' && Number.isInteger(message.seq) && message.meta) {
-      this.metas.set(message.seq % 65536, message);
-      if (this.metas.size > 64) this.metas.delete(this.metas.keys().next().value); // never matched: gone
+      this.metas.set(message.seq % this.codes, message);
+      if (this.metas.size > KEPT_SEQS) this.metas.delete(this.metas.keys().next().value); // never matched: gone
     }
     this.onMessage?.(message);
-    if (message.type === 'frame' && this.pending === message.seq % 65536) this.applyCurrentFrame(); // it came first
+    if (message.type === 'frame' && this.pending === message.seq % this.codes) this.applyCurrentFrame(); // it came first
   }
 
   onVideoFrame() {
@@ -120,25 +130,36 @@ export class LiveSampleSource {
       this.texture.generateMipmaps = false;
     }
     this.texture.needsUpdate = true; // uploads whatever frame the video holds now: its code says which
-    this.onFrame?.(this.texture, (seq) => {
-      if (this.applied.has(seq)) {
-        this.counts.duplicates += 1;
-        return null;
-      }
-      const message = this.metas.get(seq);
-      if (!message) {
-        this.pending = seq;
-        return null;
-      }
-      this.pending = null;
-      this.metas.delete(seq);
-      if (this.lastApplied !== null) this.counts.skipped += Math.max(0, ((seq - this.lastApplied + 65536) % 65536) - 1);
-      this.lastApplied = seq;
-      this.applied.add(seq);
-      if (this.applied.size > 64) this.applied.delete(this.applied.values().next().value);
-      this.counts.matched += 1;
-      return message;
-    });
+    const message = this.match(this.codePass.read(this.renderer, this.texture));
+    if (message) this.onFrame?.(this.texture, message);
+  }
+
+  // The metadata for the frame whose code is seq, once (null: a frame seen again, or one whose
+  // metadata has not come yet: it is applied when that comes, or counted as dropped).
+  match(seq) {
+    if (this.applied.has(seq)) {
+      this.counts.duplicates += 1;
+      return null;
+    }
+    const message = this.metas.get(seq);
+    if (!message) {
+      this.pending = seq;
+      return null;
+    }
+    this.pending = null;
+    this.metas.delete(seq);
+    if (this.lastApplied !== null) this.counts.skipped += Math.max(0, ((seq - this.lastApplied + this.codes) % this.codes) - 1);
+    this.lastApplied = seq;
+    this.applied.add(seq);
+    if (this.applied.size > KEPT_SEQS) this.applied.delete(this.applied.values().next().value);
+    this.counts.matched += 1;
+    return message;
+  }
+
+  // Distinct frames: a callback that saw a frame again is not another.
+  get stats() {
+    const c = this.counts;
+    return { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped, framesSkipped: c.skipped, colourError: this.codePass.colourError };
   }
 
   sendPose(camera, t) {
@@ -152,6 +173,8 @@ export class LiveSampleSource {
   }
 
   close() {
+    if (this.closed) return;
+    this.closed = true;
     this.state = 'closed';
     this.channel?.close();
     this.pc?.close();

@@ -1,0 +1,147 @@
+// The client's render pipeline, one for the app (web/app.js) and the bench (web/bench/client-cost.js):
+// the passes, the store of the two latest samples, and the final draw.
+//   a sample in:   encoded 8-bit texture --DecodePass--> float irradiance (one target per slot)
+//                  the scene from the sample's camera --SampleGBufferPass--> normal + view depth
+//   a frame out:   the scene --SuperResolutionPass (MSAA)--> colour --PresentPass--> canvas
+//   live video:    CodeReadPass reads each frame's sequence code; PixelStreamPass shows a pixel frame
+// A new pass: list its GLSL in `static shaders` (a full-screen one extends FullscreenPass and names
+// its `static fragmentShader`), add its class to PASSES and build it in Pipeline's constructor.
+import * as THREE from 'three';
+import { environmentColour } from './scene.js';
+import { SampleStore } from './samples.js';
+import { readCanvas, readTargetFloats, toBase64 } from './readback.js';
+import { DecodePass } from './passes/DecodePass.js';
+import { SampleGBufferPass } from './passes/SampleGBufferPass.js';
+import { OUTPUT, SuperResolutionPass } from './passes/SuperResolutionPass.js';
+import { PresentPass, VIEW } from './passes/PresentPass.js';
+import { CodeReadPass, PixelStreamPass } from './passes/StreamPasses.js';
+
+export const PASSES = [DecodePass, SampleGBufferPass, SuperResolutionPass, PresentPass, CodeReadPass, PixelStreamPass];
+export const SHADERS = [...new Set(PASSES.flatMap((pass) => pass.shaders))]; // for loadShaders
+const MSAA_SAMPLES = 4; // the forward pass's, when MSAA is on
+
+// view name -> [forward-pass output, present mode, exposure gain]
+export const VIEWS = {
+  final: [OUTPUT.colour, VIEW.final, 1],
+  irradiance: [OUTPUT.irradiance, VIEW.final, 'auto'], // exposed so the mean irradiance shows mid-grey
+  albedo: [OUTPUT.albedo, VIEW.albedo, 1],
+  filter: [OUTPUT.filter, VIEW.filter, 1],
+  error: [OUTPUT.colour, VIEW.error, 1],
+};
+
+// The filter constants' defaults (shared/constants.json "superres", comments left out).
+export function superresDefaults(constants) {
+  return Object.fromEntries(Object.entries(constants.superres).filter(([k]) => !k.startsWith('_')));
+}
+
+// A sample's resolution for a canvas of width x height at magnification scale.
+export function sampleSize(width, height, scale) {
+  return [Math.max(1, Math.ceil(width / scale)), Math.max(1, Math.ceil(height / scale))];
+}
+
+export function createRenderer(canvas) {
+  const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
+  renderer.setPixelRatio(1);
+  renderer.autoClear = false;
+  return renderer;
+}
+
+// scene: what loadScene gives; shaders: loadShaders(SHADERS); constants: shared/constants.json
+export function createPipeline({ renderer, scene, shaders, constants }) {
+  return new Pipeline(renderer, scene, shaders, constants);
+}
+
+class Pipeline {
+  constructor(renderer, loaded, shaders, constants) {
+    this.renderer = renderer;
+    this.scene = loaded.scene;
+    this.background = environmentColour(loaded.info);
+    this.decodePass = new DecodePass(shaders);
+    this.gbufferPass = new SampleGBufferPass(shaders);
+    this.srPass = new SuperResolutionPass(this.scene, shaders);
+    this.presentPass = new PresentPass(shaders, constants.display);
+    this.codePass = new CodeReadPass(shaders, constants.stream);
+    this.pixelPass = new PixelStreamPass(shaders);
+    this.samples = new SampleStore(this.decodePass, this.gbufferPass);
+    this.srPass.setParams(superresDefaults(constants));
+    // the references average textures over each pixel: trilinear alone blurs or aliases more
+    const anisotropy = renderer.capabilities.getMaxAnisotropy();
+    this.srPass.materials.forEach((m) => ['map', 'emissiveMap'].forEach((k) => {
+      const t = m.uniforms[k].value;
+      if (t && t.anisotropy !== anisotropy) { t.anisotropy = anisotropy; t.needsUpdate = true; }
+    }));
+  }
+
+  // The canvas's size in pixels and the forward pass's MSAA.
+  setSize(width, height, msaa) {
+    this.renderer.setSize(width, height, false);
+    this.srPass.setSize(width, height, msaa ? MSAA_SAMPLES : 0);
+  }
+
+  // Any of the filter constants, `scale` (the magnification) and `alpha` (interpolation).
+  setOptions(options) {
+    this.srPass.setParams(options);
+    if ('scale' in options) this.srPass.setMagnification(options.scale);
+    if ('alpha' in options) this.srPass.setAlpha(options.alpha);
+  }
+
+  // A sample message ({meta, encoded, mean_irradiance}) becomes the newer sample.
+  async loadSample(sample) {
+    const frame = await this.samples.push(this.renderer, this.scene, sample);
+    this.srPass.setSamples(this.samples.older, this.samples.newer);
+    return frame;
+  }
+
+  // An encoded sample already in a texture (a live video frame, the image at its top-left).
+  pushTexture(texture, meta) {
+    const frame = this.samples.pushTexture(this.renderer, this.scene, texture, meta);
+    this.srPass.setSamples(this.samples.older, this.samples.newer);
+    return frame;
+  }
+
+  // One frame on the canvas from the two latest samples: the forward pass, then present.
+  drawFinal({ camera, view = 'final', alpha = 1, reference = null }) {
+    const [output, present, viewGain] = VIEWS[view] || VIEWS.final;
+    const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
+    this.srPass.setAlpha(alpha);
+    this.srPass.setSamples(this.samples.older, this.samples.newer);
+    const colour = this.srPass.render(this.renderer, camera, output);
+    const background = output === OUTPUT.colour ? this.background : [0, 0, 0];
+    this.presentPass.render(this.renderer, colour, { viewMode: present, background, reference, gain });
+  }
+
+  // A pixel-streaming frame ({texture, meta}) on the canvas as it came.
+  drawPixels(frame) {
+    this.pixelPass.render(this.renderer, frame.texture, frame.meta.width, frame.meta.height);
+  }
+
+  autoGain() {
+    const [r, g, b] = this.samples.newer?.meanIrradiance || [1, 1, 1];
+    const luminance = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+    return luminance > 0 ? 0.18 / luminance : 1;
+  }
+
+  // The final 8-bit image on the canvas, row 0 at the top.
+  readPixels(width, height) {
+    return readCanvas(this.renderer, width, height);
+  }
+
+  // A float readout of a forward-pass output (OUTPUT's names) at pixel centres, rows bottom-up.
+  readBuffer(camera, name) {
+    const { width, height } = this.srPass.readTarget;
+    return { width, height, data: toBase64(this.srPass.read(this.renderer, camera, OUTPUT[name])) };
+  }
+
+  // A sample's decoded irradiance and G-buffer ('newer' or 'older'), rows bottom-up, and its meta.
+  readSampleBuffers(which = 'newer') {
+    const frame = this.samples[which];
+    if (!frame) return null;
+    const { width, height } = frame.meta;
+    const read = (target) => toBase64(readTargetFloats(this.renderer, target, width, height));
+    return { width, height, meta: frame.meta, irradiance: read(this.decodePass.targets[frame.slot]), gbuffer: read(this.gbufferPass.targets[frame.slot]) };
+  }
+
+  dispose() {
+    [this.decodePass, this.gbufferPass, this.srPass, this.presentPass, this.codePass, this.pixelPass].forEach((p) => p.dispose());
+  }
+}

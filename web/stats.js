@@ -1,0 +1,34 @@
+// The client's stats (window.srssis.stats): what the view loop measures and the samples it shows.
+// The live session's counters (frames, errors, kbps, connection) are the SessionController's.
+export class ViewStats {
+  constructor() {
+    this.values = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, width: 0, height: 0, sampleRate: 0, latencyMs: null };
+    this.sampleInterval = undefined; // ms between live samples, smoothed
+    this.lastPoseSeqShown = undefined;
+  }
+
+  // A frame drawn in ms; a super-resolved one also gives the newer sample it showed and its size.
+  drawn(ms, view = null) {
+    this.values.frameMs = ms;
+    if (!view) return;
+    this.values.sampleAgeMs = view.newer ? performance.now() - view.newer.arrival : null;
+    [this.values.width, this.values.height] = view.size;
+  }
+
+  // A sample shown: received is the count so far.
+  sample(meta, received = this.values.samplesReceived + 1) {
+    Object.assign(this.values, { samplesReceived: received, spp: meta.spp, renderMs: meta.render_ms });
+  }
+
+  // A live frame shown; interval: ms since the sample before it (none in pixel mode).
+  liveFrame(message, interval) {
+    if (interval) this.sampleInterval = this.sampleInterval ? 0.7 * this.sampleInterval + 0.3 * interval : interval;
+    this.values.samplesReceived += 1;
+    this.values.sampleRate = this.sampleInterval ? 1000 / this.sampleInterval : 0;
+    this.values.spp = message.meta.spp;
+    this.values.renderMs = message.meta.render_ms;
+    // latency (eq. 13): from a pose sent to the first frame shown for it; refinements do not count
+    if (message.pose_t != null && message.pose_seq !== this.lastPoseSeqShown) this.values.latencyMs = performance.now() - message.pose_t;
+    this.lastPoseSeqShown = message.pose_seq;
+  }
+}
