@@ -14,3 +14,10 @@ NODE_MODULES = ROOT / "node_modules"
 def cache_root() -> Path:
     """Generated scenes, references and compiled kernels: `$SRSSIS_CACHE`, else `.cache/`."""
     return Path(os.environ.get("SRSSIS_CACHE", ROOT / ".cache"))
+
+
+def cache_dir(name: str) -> Path:
+    """One kind of cached thing's folder under the cache root, made on first use."""
+    path = cache_root() / name
+    path.mkdir(parents=True, exist_ok=True)
+    return path

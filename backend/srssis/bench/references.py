@@ -56,9 +56,7 @@ _STATE_ARRAYS = ("radiance", "emission", "albedo", "depth", "normal", "position"
 
 
 def cache_dir() -> Path:
-    path = paths.cache_root() / "references"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    return paths.cache_dir("references")
 
 
 _hashes: dict[tuple, str] = {}

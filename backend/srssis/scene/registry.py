@@ -18,9 +18,7 @@ _GENERATOR_FILES = ("gltf_builder.py", "primitives.py", "textures.py")
 
 
 def cache_dir() -> Path:
-    path = paths.cache_root() / "scenes"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    return paths.cache_dir("scenes")
 
 
 def module(name: str):
