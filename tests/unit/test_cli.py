@@ -13,6 +13,8 @@ from PIL import Image
 
 from srssis.paths import ROOT
 from srssis.stream import codec
+
+pytestmark = pytest.mark.slow  # each test runs the CLI in a process of its own (Mitsuba loads each time)
 from srssis.stream.sample_io import read_exr
 
 SRSSIS = str(Path(sys.executable).with_name("srssis"))
