@@ -42,8 +42,9 @@ def _wait(page, predicate, timeout=60, what="condition"):
     raise AssertionError(f"timed out waiting for {what}: {_stats(page)}")
 
 
-def _post(url, body):
-    req = urllib.request.Request(url, data=json.dumps(body).encode(), headers={"Content-Type": "application/json"}, method="POST")
+def _post(url, body, token=None):
+    headers = {"Content-Type": "application/json", **({"Authorization": f"Bearer {token}"} if token else {})}
+    req = urllib.request.Request(url, data=json.dumps(body).encode(), headers=headers, method="POST")
     try:
         with urllib.request.urlopen(req, timeout=30) as r:
             return r.status, json.loads(r.read() or b"null")
@@ -51,9 +52,25 @@ def _post(url, body):
         return exc.code, json.loads(exc.read() or b"null")
 
 
-def _sessions(server):
-    with urllib.request.urlopen(server + "/api/sessions", timeout=10) as r:
-        return json.loads(r.read())
+def _owner(page) -> tuple[str, str]:
+    """The page's live session: its id and the secret its owner (the page) holds."""
+    return tuple(page.evaluate("() => [window.srssis.app.live.session, window.srssis.app.live.token]"))
+
+
+def _get(url, token):
+    """GET with a session's token (README "Security": a session's calls are its owner's)."""
+    return urllib.request.urlopen(urllib.request.Request(url, headers={"Authorization": f"Bearer {token}"}), timeout=10)
+
+
+def _state(server, session, token):
+    """The session as the server sees it (frames sent, connection state); None once it is gone."""
+    try:
+        with _get(f"{server}/api/session/{session}", token) as r:
+            return json.loads(r.read())
+    except urllib.error.HTTPError as exc:
+        if exc.code == 404:
+            return None
+        raise
 
 
 def _newest_camera(page) -> Camera:
@@ -92,9 +109,9 @@ def test_decoded_irradiance_equals_what_the_server_sent(page, server):
     _connect(page, server, maxspp=128)
     _wait(page, lambda s: s["spp"] >= 64, what="a well-sampled frame")  # less Monte Carlo noise for 4:2:0 to smear
     # one task in the page: the newest sample and the message it came with, from the same frame
-    got = page.evaluate("() => ({b: window.srssis.readSampleBuffers('newer'), seq: window.srssis.app.lastFrameMessage.seq, id: window.srssis.app.live.session})")
+    got = page.evaluate("() => ({b: window.srssis.readSampleBuffers('newer'), seq: window.srssis.app.lastFrameMessage.seq, id: window.srssis.app.live.session, token: window.srssis.app.live.token})")
     irr, meta = floats(got["b"]["irradiance"], got["b"]["width"], got["b"]["height"]), got["b"]["meta"]
-    with urllib.request.urlopen(f"{server}/api/session/{got['id']}/frames/{got['seq']}", timeout=10) as r:
+    with _get(f"{server}/api/session/{got['id']}/frames/{got['seq']}", got["token"]) as r:
         sent = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB")).astype(float)
     mapping = codec.Mapping(imax=meta["imax"], a=meta["a"], b=meta["b"])
     received = codec.encode_continuous(np.flipud(irr[..., :3]), mapping)  # back to bytes, rows down
@@ -126,8 +143,9 @@ def test_four_clients_share_the_server_fairly(browser, server):
             _connect(p, server, rate=8)
         for p in pages:
             _wait(p, lambda s: s["framesMatched"] >= 1, what="a first frame")
-        ids = [p.evaluate("() => window.srssis.app.live.session") for p in pages]
-        sent = lambda: {s["id"]: s["frames"] for s in _sessions(server)}
+        owners = [_owner(p) for p in pages]
+        ids = [session for session, _ in owners]
+        sent = lambda: {session: _state(server, session, token)["frames"] for session, token in owners}
         start = sent()
         t_end = time.monotonic() + 12
         k = 0
@@ -168,11 +186,11 @@ def test_a_vanished_client_is_released_and_can_reconnect(browser, server):
     page = browser.new_page()
     _connect(page, server)
     _wait(page, lambda s: s["framesMatched"] >= 1, what="a frame")
-    session = page.evaluate("() => window.srssis.app.live.session")
-    assert session in [s["id"] for s in _sessions(server)]
+    session, token = _owner(page)
+    assert _state(server, session, token) is not None
     page.close()  # no goodbye: the peer connection just goes away
     deadline = time.monotonic() + 30
-    while session in [s["id"] for s in _sessions(server)]:
+    while _state(server, session, token) is not None:
         assert time.monotonic() < deadline, "session not released"
         time.sleep(0.5)
     again = browser.new_page()
@@ -187,13 +205,13 @@ def test_pixel_streaming_mode_shows_the_streamed_radiance(page, server):
     """The paper's baseline: full-resolution tone-mapped radiance as video, shown as it is."""
     _connect(page, server, mode="pixel", maxspp=16)
     _wait(page, lambda s: s["spp"] >= 16, what="a converged pixel frame")
-    session = page.evaluate("() => window.srssis.app.live.session")
+    session, token = _owner(page)
     seq = page.evaluate("() => window.srssis.app.lastFrameMessage.seq")
     meta = page.evaluate("() => window.srssis.app.lastFrameMessage.meta")
     assert (meta["width"], meta["height"], meta["mode"]) == (W, H, "pixel")  # native resolution
     page.evaluate("() => window.srssis.renderFrame()")
     shown = read_pixels(page)[..., :3].astype(float)
-    with urllib.request.urlopen(f"{server}/api/session/{session}/frames/{seq}", timeout=10) as r:
+    with _get(f"{server}/api/session/{session}/frames/{seq}", token) as r:
         sent = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB")).astype(float)
     assert np.median(np.abs(shown - sent)) <= 2 and np.abs(shown - sent).mean() < 4
 
@@ -260,8 +278,8 @@ def test_vp8_sessions_work_too(page, server):
 def test_the_page_reconnects_after_its_session_drops(page, server):
     _connect(page, server)
     _wait(page, lambda s: s["framesMatched"] >= 1, what="a frame")
-    first = page.evaluate("() => window.srssis.app.live.session")
-    req = urllib.request.Request(f"{server}/api/session/{first}", method="DELETE")
+    first, token = _owner(page)
+    req = urllib.request.Request(f"{server}/api/session/{first}", method="DELETE", headers={"Authorization": f"Bearer {token}"})
     assert urllib.request.urlopen(req, timeout=10).status == 204  # the server ends it (a restart, a fault)
     deadline = time.monotonic() + 30
     while page.evaluate("() => window.srssis.app.live && window.srssis.app.live.session") in (first, None):
@@ -288,7 +306,7 @@ def test_bad_session_requests_are_refused(server, body, status):
 def test_a_bad_answer_is_400_and_sessions_beyond_the_limit_503(server_of_two):
     code, offer = _post(server_of_two + "/api/session", {"scene": "cornell", "width": 64, "height": 64})
     assert code == 200 and offer["type"] == "offer" and "m=video" in offer["sdp"]
-    code, answer = _post(f"{server_of_two}/api/session/{offer['session']}/answer", {"sdp": "v=0\r\ngarbage", "type": "answer"})
+    code, answer = _post(f"{server_of_two}/api/session/{offer['session']}/answer", {"sdp": "v=0\r\ngarbage", "type": "answer"}, offer["token"])
     assert code == 400 and answer["detail"]
     codes = [_post(server_of_two + "/api/session", {"scene": "cornell", "width": 64, "height": 64})[0] for _ in range(3)]
     assert codes[:2] == [200, 200] and codes[2] == 503

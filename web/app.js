@@ -33,13 +33,13 @@ export class App {
     // after the controls: their constructor turns the camera toward their target, the origin
     this.setCamera(defaultPose(loaded) || framingPose(this.scene));
     this.controls.addEventListener('change', () => this.requestFrame());
-    this.controls.addEventListener('end', () => this.options.auto && this.requestSample());
+    this.controls.addEventListener('end', () => this.options.auto && this.requestSample().catch((e) => this.setStatus(`still: ${e.message}`)));
     addEventListener('resize', () => { this.resize(); this.requestFrame(); });
     this.pipeline.setOptions(this.options);
     if (this.options.ui) this.ui = createUi(this);
     if (this.options.auto) {
       if (this.options.source === 'live') this.connect().catch((e) => this.setStatus(`live: ${e.message}`));
-      else this.requestSample();
+      else this.requestSample().catch((e) => this.setStatus(`still: ${e.message}`));
     }
     this.requestFrame();
   }

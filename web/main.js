@@ -5,6 +5,9 @@ import { optionsFromQuery } from './options.js';
 import { SHADERS } from './pipeline.js';
 import { loadScene } from './scene.js';
 import { loadShaders } from './shaders.js';
+import { takeOperatorToken } from './sources/access.js';
+
+takeOperatorToken(); // first: ?token= leaves the address bar before anything else can see it
 
 const fetchJson = (url) => fetch(url).then((r) => r.json());
 
@@ -16,6 +19,8 @@ async function load() {
 }
 
 const app = new App();
+// A refused or failed request is on the page (the status line), not only in the caller's promise.
+const shown = (promise, what) => promise.catch((error) => { app.setStatus(`${what}: ${error.message}`); throw error; });
 const ready = load().then((page) => app.init(page));
 window.srssis = {
   ready,
@@ -26,7 +31,7 @@ window.srssis = {
   setCamera: (state) => app.setCamera(state),
   getCamera: () => app.getCamera(),
   setOptions: (options) => app.setOptions(options),
-  requestSample: (options) => app.requestSample(options),
+  requestSample: (options) => shown(app.requestSample(options), 'still'),
   loadSample: (sample) => app.loadSample(sample),
   clearSamples: () => { app.samples.clear(); app.requestFrame(); },
   setReference: (url) => app.setReference(url),
@@ -34,7 +39,7 @@ window.srssis = {
   readPixels: () => app.pipeline.readPixels(...app.size()),
   readBuffer: (name) => app.pipeline.readBuffer(app.camera, name),
   readSampleBuffers: (which) => app.pipeline.readSampleBuffers(which),
-  connect: (options) => app.connect(options),
+  connect: (options) => shown(app.connect(options), 'live'),
   disconnect: () => app.disconnect(),
   sendRaw: (text) => app.live?.send(text),
 };

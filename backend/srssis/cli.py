@@ -60,14 +60,14 @@ def render(
     """Render one sample frame: radiance, irradiance (eq. 4), its 8-bit encoding, albedo, depth, normal."""
     from srssis.scene.gltf import load_gltf
     from srssis.stream.sample_io import write_sample
-    from srssis.render.sampler import Sampler, check_resolution, pass_plan
+    from srssis.render.sampler import Sampler, check_resolution, progressive_plan
 
     check_resolution(width, height, spp)
     scene_data = load_gltf(registry.resolve(scene))
     cam = _pick_camera(scene_data, camera, pose)
     sampler = Sampler(scene_data, max_depth=max_depth)
     with Progress(TextColumn("[bold]render[/] {task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} spp"),
-                  TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True, disable=len(pass_plan(spp)) < 2) as progress:
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True, disable=len(progressive_plan(width, height, spp)) < 2) as progress:
         task = progress.add_task(f"{width}x{height}", total=spp)
         sample = sampler.render_progressive(cam, width, height, spp, seed,
                                             progress=lambda done, total: progress.update(task, completed=done))
@@ -124,20 +124,48 @@ def serve(
     open_browser: bool = typer.Option(False, "--open", help="Open the page in a browser once serving (needs a display)."),
     ice_hosts: Optional[str] = typer.Option(None, help="Comma-separated host candidates to offer (e.g. 127.0.0.1 on a loopback-only network); default $SRSSIS_ICE_HOSTS."),
     max_sessions: Optional[int] = typer.Option(None, min=1, max=256, help="Live sessions at once."),
+    token: Optional[str] = typer.Option(None, envvar="SRSSIS_TOKEN", show_envvar=True,
+                                        help="Operator secret: opening a session or a still needs it (the page: /?token=SECRET). Prefer $SRSSIS_TOKEN: a command line is visible to every user."),
+    allowed_hosts: Optional[str] = typer.Option(None, help="Comma-separated Host names to answer ('*': any); default: the --host address and 127.0.0.1, localhost, [::1]."),
+    allowed_origins: Optional[str] = typer.Option(None, help="Comma-separated origins (https://example.org) whose pages may call the API (CORS); default: none."),
+    max_sessions_per_client: Optional[int] = typer.Option(None, min=1, max=256, help="Live sessions one client address may hold (default 8)."),
+    max_stills_per_client: Optional[int] = typer.Option(None, min=1, max=64, help="Stills one client address may have rendering or waiting (default 2)."),
 ) -> None:
-    """Serve the web client, the scenes and the JSON API."""
+    """Serve the web client, the scenes and the JSON API (README "Security": who may do what)."""
+    import os
+
     import uvicorn
 
     from srssis.serve.app import create_app
+    from srssis.serve.security import default_hosts
 
-    hosts = [h.strip() for h in ice_hosts.split(",") if h.strip()] if ice_hosts is not None else None
-    app_ = create_app(default_scene=scene, ice_hosts=hosts, max_sessions=max_sessions)
+    split = lambda text: [h.strip() for h in text.split(",") if h.strip()] if text is not None else None
+    names = split(allowed_hosts) or default_hosts(host)
+    if host in ("0.0.0.0", "::") and allowed_hosts is None:
+        logging.getLogger("srssis.serve").warning(
+            "serving on %s but answering only Host %s: give --allowed-hosts with the names clients use", host, ", ".join(names))
+    app_ = create_app(default_scene=scene, ice_hosts=split(ice_hosts), max_sessions=max_sessions, operator_token=token or None,
+                      allowed_hosts=names, allowed_origins=split(allowed_origins) or (),
+                      max_sessions_per_client=max_sessions_per_client, max_stills_per_client=max_stills_per_client)
     if open_browser:
-        _open_when_up(f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/")
-    uvicorn.run(app_, host=host, port=port, log_level="info")
+        _open_when_up(f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/", f"?token={token}" if token else "")
+    # On SIGTERM or Ctrl-C, requests still waiting after GRACEFUL_SHUTDOWN_S are cancelled (a still
+    # stops at its next pass), the sessions and the render service close, and uvicorn raises the
+    # signal again. A pass inside Mitsuba cannot be interrupted, and Python's exit would wait for it
+    # (and then crash): the process leaves without it.
+    try:
+        uvicorn.run(app_, host=host, port=port, log_level="info", timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S)
+    finally:
+        if app_.state.render_service.rendering:
+            logging.getLogger("srssis.serve").info("leaving a render pass in progress behind")
+            logging.shutdown()
+            os._exit(130 if sys.exc_info()[0] is KeyboardInterrupt else 0)
 
 
-def _open_when_up(url: str) -> None:
+GRACEFUL_SHUTDOWN_S = 1.0
+
+
+def _open_when_up(url: str, query: str = "") -> None:
     import os
     import threading
     import urllib.request
@@ -150,12 +178,36 @@ def _open_when_up(url: str) -> None:
         for _ in range(100):
             try:
                 urllib.request.urlopen(url + "api/health", timeout=1)
-                webbrowser.open(url)
+                webbrowser.open(url + query)
                 return
             except OSError:
                 threading.Event().wait(0.2)
 
     threading.Thread(target=wait_and_open, daemon=True).start()
+
+
+@app.command()
+def soak(
+    minutes: float = typer.Option(10.0, min=0.5, help="Minutes of load after the warm-up."),
+    movers: int = typer.Option(4, min=0, max=7, help="Clients moving their cameras throughout."),
+    out: Optional[Path] = typer.Option(None, help="Also write the results and the samples (every 5 s) as JSON."),
+) -> None:
+    """Soak the live service: clients moving and sessions opened and closed one after another for
+    N minutes against one `srssis serve`; its RSS, threads and fds after a warm-up and after."""
+    import json
+    import tempfile
+
+    from srssis.bench.harness import chromium
+    from srssis.bench.soak import run_soak, serve_process
+
+    with tempfile.TemporaryDirectory(prefix="srssis-soak-") as tmp:
+        with serve_process(Path(tmp) / "serve.log") as (url, pid), chromium(Path(tmp) / "profile") as context:
+            result = run_soak(url, pid, context, movers=movers, cycles=None, seconds=60 * minutes, log=err.print)
+    Console().print(result.markdown())
+    if out is not None:
+        out.write_text(json.dumps(result.as_dict(), indent=2) + "\n")
+    if result.sessions_left or result.soak.failures:
+        raise typer.Exit(1)
 
 
 def main(argv: list[str] | None = None) -> int:

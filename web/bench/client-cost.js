@@ -28,6 +28,7 @@ import { defaultPose, loadScene } from '../scene.js';
 import { loadShaders } from '../shaders.js';
 import { SHADERS, createPipeline, createRenderer, sampleSize } from '../pipeline.js';
 import { StillSampleSource } from '../sources/still.js';
+import { takeOperatorToken } from '../sources/access.js';
 import { Baselines } from './baselines.js';
 import { rendererInfo, timeMethods } from './timing.js';
 
@@ -129,6 +130,7 @@ class Bench {
 }
 
 async function main() {
+  takeOperatorToken(); // ?token= for a server that asks for one (README "Security")
   const params = new URLSearchParams(location.search);
   const status = document.getElementById('status');
   const [constants, health] = await Promise.all(['/shared/constants.json', '/api/health'].map((u) => fetch(u).then((r) => r.json())));

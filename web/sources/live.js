@@ -4,8 +4,10 @@
 // decoded frame is applied with the metadata sent for that very frame, or not at all: the source
 // reads each frame's code itself (through the CodeReadPass it is given), matches it to the
 // metadata and emits onFrame(texture, message) for a matched frame only, counting what it sees.
-// The reconnect policy is not here: see session-controller.js.
+// The reconnect policy is not here: see session-controller.js. The session's secret token (from
+// POST /api/session) is kept here, in memory, and sent on its answer and DELETE.
 import * as THREE from 'three';
+import { bearer, operatorHeaders, refusal } from './access.js';
 
 const ICE_WAIT_MS = 5000; // what ICE gathered by then is offered
 const CHANNEL_OPEN_TIMEOUT_MS = 20000;
@@ -43,15 +45,17 @@ export class LiveSampleSource {
   async connect() {
     const response = await fetch('/api/session', {
       method: 'POST',
-      headers: { 'Content-Type': 'application/json' },
+      headers: { 'Content-Type': 'application/json', ...operatorHeaders() },
       body: JSON.stringify({
         scene: this.scene, mode: this.mode, codec: this.codec, width: this.width, height: this.height,
         scale: this.scale, target_rate: this.targetRate, max_spp: this.maxSpp,
       }),
     });
-    if (!response.ok) throw new Error(`session refused: HTTP ${response.status} ${await response.text()}`);
+    if (!response.ok) throw await refusal(response, 'session');
     const offer = await response.json();
     this.session = offer.session;
+    this.token = offer.token;
+    if (this.closed) return this.release(); // closed while it was being opened
     this.pc = new RTCPeerConnection();
     this.pc.onconnectionstatechange = () => ['failed', 'disconnected', 'closed'].includes(this.pc.connectionState) && this.setState(this.pc.connectionState);
     const opened = new Promise((resolve, reject) => {
@@ -77,7 +81,7 @@ export class LiveSampleSource {
     await waitForIce(this.pc);
     const answered = await fetch(`/api/session/${this.session}/answer`, {
       method: 'POST',
-      headers: { 'Content-Type': 'application/json' },
+      headers: { 'Content-Type': 'application/json', ...bearer(this.token) },
       body: JSON.stringify({ sdp: this.pc.localDescription.sdp, type: 'answer' }),
     });
     if (!answered.ok) throw new Error(`answer refused: HTTP ${answered.status} ${await answered.text()}`);
@@ -180,5 +184,13 @@ export class LiveSampleSource {
     this.pc?.close();
     this.video?.pause();
     this.texture?.dispose();
+    this.release();
+  }
+
+  // Ends the session on the server now (its slot is free at once), once; only its owner can.
+  release() {
+    if (!this.token || this.released) return;
+    this.released = true;
+    fetch(`/api/session/${this.session}`, { method: 'DELETE', headers: bearer(this.token), keepalive: true }).catch(() => {});
   }
 }

@@ -1,4 +1,7 @@
-// The still-frame source: asks the server to render one sample for a camera (POST /api/sample).
+// The still-frame source: asks the server to render one sample for a camera (POST /api/sample),
+// with the operator token where the deployment asks for one (access.js).
+import { operatorHeaders, refusal } from './access.js';
+
 export class StillSampleSource {
   constructor(sceneName) {
     this.sceneName = sceneName;
@@ -7,10 +10,10 @@ export class StillSampleSource {
   async request(cameraState, width, height, { spp = 16, seed = 0 } = {}) {
     const response = await fetch('/api/sample', {
       method: 'POST',
-      headers: { 'Content-Type': 'application/json' },
+      headers: { 'Content-Type': 'application/json', ...operatorHeaders() },
       body: JSON.stringify({ scene: this.sceneName, camera: cameraState, width, height, spp, seed }),
     });
-    if (!response.ok) throw new Error(`sample request failed: HTTP ${response.status} ${await response.text()}`);
+    if (!response.ok) throw await refusal(response, 'sample');
     return response.json();
   }
 }

@@ -1,7 +1,7 @@
 """Converged full-resolution references, and the noise ceiling they put on any PSNR measured
 against them.
 
-A reference is `Sampler.render_progressive` (passes of PASS_SPP paths, the same passes as
+A reference is `Sampler.render_progressive` (its passes, progressive_plan: the same passes as
 `srssis render`) run long, cached under `<cache>/references/` (cache root: $SRSSIS_CACHE, else
 `<repo>/.cache`). An entry is keyed by a hash of the scene file's bytes, the camera state (with the
 render's aspect), width, height, seed and max_depth (the "series"), plus its spp:
@@ -40,7 +40,7 @@ from srssis import SrssisError
 from srssis.camera import Camera
 from srssis.scene.gltf import Scene, load_gltf
 from srssis.bench.metrics import display_float, mse, psnr_from_mse
-from srssis.render.sampler import DEFAULT_MAX_DEPTH, PASS_SPP, Progress, Sample, Sampler, check_resolution, pass_plan
+from srssis.render.sampler import DEFAULT_MAX_DEPTH, Progress, Sample, Sampler, check_resolution, pass_spp_for, progressive_plan
 from srssis.scene import registry
 from srssis.render.variant import select_variant
 from srssis import paths
@@ -132,7 +132,7 @@ class ReferenceSpec:
     @cached_property
     def series(self) -> str:
         """What the images depend on, hashed: the scene file's bytes, camera, size, seed, max_depth."""
-        ident = {"format": FORMAT, "pass_spp": PASS_SPP, "scene": self.scene_hash, "camera": self.camera.model_dump(),
+        ident = {"format": FORMAT, "pass_spp": pass_spp_for(self.width, self.height), "scene": self.scene_hash, "camera": self.camera.model_dump(),
                  "width": self.width, "height": self.height, "seed": self.seed, "max_depth": self.max_depth}
         return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:24]
 
@@ -216,11 +216,11 @@ def _load_state(path: Path) -> Sample | None:
 def _start_state(spec: ReferenceSpec, spp: int) -> tuple[Sample, Path] | tuple[None, None]:
     """The longest cached render of this series that a spp render can continue from."""
     pattern = re.compile(re.escape(spec.series) + r"-(\d+)spp\.state\.npz$")
-    plan, variant = pass_plan(spp), select_variant()
+    plan, step, variant = progressive_plan(spec.width, spec.height, spp), pass_spp_for(spec.width, spec.height), select_variant()
     candidates = sorted(((int(m.group(1)), p) for p in cache_dir().glob(spec.series + "-*spp.state.npz")
                          if (m := pattern.match(p.name))), reverse=True)
     for n, path in candidates:
-        if n > spp or (n % PASS_SPP and n != spp):
+        if n > spp or (n % step and n != spp):
             continue
         sample = _load_state(path)
         if sample is not None and sample.variant == variant and sample.spp == n and sample.spp == sum(plan[: sample.passes]):
@@ -331,7 +331,7 @@ def reference_radiance(scene: str | Path | Scene, camera: Camera | str, width: i
                        sampler: Sampler | Callable[[], Sampler] | None = None,
                        checkpoint_s: float = CHECKPOINT_S) -> np.ndarray:
     """A converged reference: linear radiance (H, W, 3) float32, row 0 at the top, from the cache or
-    rendered (and cached) now, in passes of PASS_SPP. `progress(done, total)` hears of every pass;
+    rendered (and cached) now, in its progressive passes. `progress(done, total)` hears of every pass;
     raising from it stops the render, keeping what is done for the next call. `sampler` (or a
     function making one) reuses a loaded scene."""
     return ReferenceSpec.of(scene, camera, width, height, seed, max_depth).radiance(spp, progress, sampler, checkpoint_s)

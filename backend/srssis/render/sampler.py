@@ -20,6 +20,7 @@ from srssis import conventions
 from srssis.camera import Camera, sensor_dict, update_sensor
 from srssis.scene.gltf import Scene, load_gltf
 from srssis.scene.to_mitsuba import to_mitsuba
+from srssis.render.shapes import KERNELS, Shape, shape
 from srssis.render.variant import mitsuba, select_variant
 
 log = logging.getLogger(__name__)
@@ -27,7 +28,10 @@ log = logging.getLogger(__name__)
 DEFAULT_MAX_DEPTH = 8
 MAX_DEPTH_RANGE = (1, 64)
 PASS_SPP = 32  # progressive passes of this many paths per pixel keep kernels compiled once
-MAX_SENSORS = 8  # sensors (films) kept per sampler, one per resolution, least recently used dropped
+PASS_COST = 2**21  # path samples per pass at most (fewer spp per pass for larger images): the unit of render work
+MAX_SENSORS = 8  # sensors (films) kept per sampler, one per padded size, least recently used dropped,
+SENSOR_PIXELS = 2**22  # and at most this many film pixels in all (the last one used is always kept)
+MAX_INTEGRATORS = 16  # integrators kept per sampler (one per spec), least recently used dropped
 
 # progress(spp done so far, spp in all): called after every pass; raising from it stops the render.
 Progress = Callable[[int, int], None]
@@ -53,6 +57,22 @@ def check_max_depth(max_depth: int) -> int:
 def pass_plan(spp: int, pass_spp: int = PASS_SPP) -> list[int]:
     """The spp of each progressive pass of an spp-path render: full passes, then the remainder."""
     return [pass_spp] * (spp // pass_spp) + ([spp % pass_spp] if spp % pass_spp else [])
+
+
+def spp_within(pixels: int, cost: int = PASS_COST) -> int:
+    """The most paths per pixel a render of `pixels` can take within `cost` path samples (at least 1)."""
+    return max(1, cost // max(1, pixels))
+
+
+def pass_spp_for(width: int, height: int) -> int:
+    """The spp of a full progressive pass at width × height: PASS_SPP, or fewer where that would
+    exceed PASS_COST path samples (so no pass holds the render thread for long)."""
+    return min(PASS_SPP, spp_within(width * height))
+
+
+def progressive_plan(width: int, height: int, spp: int) -> list[int]:
+    """The passes of an spp-path progressive render at width × height (render_progressive's)."""
+    return pass_plan(spp, pass_spp_for(width, height))
 
 
 def pass_seed(seed: int, pass_index: int) -> int:
@@ -145,9 +165,10 @@ class Sample:
 
 
 class Sampler:
-    """Renders sample frames of one scene. Keeps one Mitsuba sensor per resolution and moves it per
-    frame (no scene reload, no kernel recompile for a camera or seed change). `max_depth` is the
-    default path length limit; render() takes another per call (one integrator per limit, one scene)."""
+    """Renders sample frames of one scene. Keeps one Mitsuba sensor per padded film size (sizes and
+    clip planes are quantised: srssis.render.shapes) and moves it per frame (no scene reload, no
+    kernel recompile for a camera or seed change). `max_depth` is the default path length limit;
+    render() takes another per call (one integrator per limit, one scene)."""
 
     def __init__(self, scene: Scene | str | Path, max_depth: int = DEFAULT_MAX_DEPTH):
         self.scene = scene if isinstance(scene, Scene) else load_gltf(scene)
@@ -164,13 +185,16 @@ class Sampler:
             "gbuffer": mi.load_dict({"type": "aov", "aovs": "normal:sh_normal,position:position"}),  # scalar_rgb only
         }
         self._sensors: OrderedDict[tuple[int, int], object] = OrderedDict()
-        self._loaded: dict[str, object] = {}  # integrator() by spec: the radiance's per max_depth, others'
+        self._loaded: OrderedDict[str, object] = OrderedDict()  # integrator() by spec: the radiance's per max_depth, others'
 
-    def _sensor(self, camera: Camera, width: int, height: int):
+    def _sensor(self, view: Shape):
+        """The sensor for a shape's padded film, moved to its render camera (LRU, per padded size)."""
         mi = mitsuba()
+        camera, width, height = view.render_camera, view.render_width, view.render_height
         key = (width, height)
         if key not in self._sensors:
-            while len(self._sensors) >= MAX_SENSORS:
+            while self._sensors and (len(self._sensors) >= MAX_SENSORS
+                                     or sum(w * h for w, h in self._sensors) + width * height > SENSOR_PIXELS):
                 self._sensors.popitem(last=False)
             self._sensors[key] = mi.load_dict(sensor_dict(camera, width, height))
         else:
@@ -179,6 +203,13 @@ class Sampler:
             update_sensor(params, camera, width, height, prefix="")
         return self._sensors[key]
 
+    def _run(self, integrator, spec_key: str, view: Shape, spp: int, seed: int) -> np.ndarray:
+        """One Mitsuba render of a shape (every channel, float32, cropped to the sample)."""
+        KERNELS.use((id(self), spec_key, view.key()))
+        sensor = self._sensor(view)
+        image = mitsuba().render(self._mi_scene, sensor=sensor, integrator=integrator, spp=spp, seed=seed)
+        return view.crop(np.array(image, dtype=np.float32))
+
     def _integrator(self, name: str, max_depth: int):
         if name != "radiance":
             return self._integrators[name]
@@ -186,65 +217,70 @@ class Sampler:
 
     def integrator(self, spec: dict):
         """The Mitsuba integrator of `spec` (a plain, JSON-able load_dict dictionary; a registered
-        plugin's type too), loaded once per sampler."""
+        plugin's type too), loaded once per sampler (the last MAX_INTEGRATORS specs kept)."""
         key = json.dumps(spec, sort_keys=True)
-        if key not in self._loaded:
-            self._loaded[key] = mitsuba().load_dict(spec)
-        return self._loaded[key]
+        if key in self._loaded:
+            self._loaded.move_to_end(key)
+            return self._loaded[key]
+        while len(self._loaded) >= MAX_INTEGRATORS:
+            self._loaded.popitem(last=False)
+        integrator = self._loaded[key] = mitsuba().load_dict(spec)
+        return integrator
 
     def render_integrator(self, integrator, camera: Camera, width: int, height: int, spp: int, seed: int = 0) -> np.ndarray:
         """What another integrator renders of this scene: every channel it writes (RGB, then its
         AOVs), float32 (H, W, C), row 0 at the top, through this sampler's sensor for the size (the
-        camera given the aspect width / height, as render() does). `integrator` is a loaded Mitsuba
-        integrator or the spec to load one from (see integrator())."""
+        camera given the aspect width / height and snapped clip planes, as render() does).
+        `integrator` is a loaded Mitsuba integrator or the spec to load one from (see integrator())."""
         check_resolution(width, height, spp)
+        key = json.dumps(integrator, sort_keys=True) if isinstance(integrator, dict) else f"loaded@{id(integrator)}"
         if isinstance(integrator, dict):
             integrator = self.integrator(integrator)
-        sensor = self._sensor(camera.with_aspect(width / height), width, height)
-        image = mitsuba().render(self._mi_scene, sensor=sensor, integrator=integrator, spp=spp, seed=seed)
-        return np.array(image, dtype=np.float32)
+        return self._run(integrator, key, shape(camera, width, height), spp, seed)
 
-    def _render(self, name: str, sensor, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH) -> np.ndarray:
-        mi = mitsuba()
-        image = mi.render(self._mi_scene, sensor=sensor, integrator=self._integrator(name, max_depth), spp=spp, seed=seed)
-        return np.array(image, dtype=np.float32)
+    def _render(self, name: str, view: Shape, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH) -> np.ndarray:
+        return self._run(self._integrator(name, max_depth), f"{name}/{max_depth}", view, spp, seed)
 
-    def _gbuffer(self, camera: Camera, width: int, height: int, seed: int):
+    def _gbuffer(self, view: Shape, seed: int):
         """World normal, position and hit mask of the ray through each pixel's centre, as a
         rasterizer's G-buffer sees it (no blending across silhouettes); normals face the camera."""
         mi = mitsuba()
-        sensor = self._sensor(camera, width, height)
         if self.variant.startswith("scalar"):  # no vectorised rays: one jittered path per pixel instead
-            g = self._render("gbuffer", sensor, 1, seed)
+            g = self._render("gbuffer", view, 1, seed)
             normal, position = g[..., 0:3], g[..., 3:6]
             length = np.linalg.norm(normal, axis=-1, keepdims=True)
             return normal / np.maximum(length, 1e-12), position, length[..., 0] > 0.5
         import drjit as dr
 
+        KERNELS.use((id(self), "gbuffer", view.key()))
+        sensor = self._sensor(view)
+        width, height = view.render_width, view.render_height
         index = dr.arange(mi.UInt32, width * height)
         film = mi.Point2f((mi.Float(index % width) + 0.5) / width, (mi.Float(index // width) + 0.5) / height)
         ray, _ = sensor.sample_ray(0.0, 0.5, film, mi.Point2f(0.5, 0.5))
         si = self._mi_scene.ray_intersect(ray)
-        shape = (height, width, 3)
-        normal = np.array(si.sh_frame.n, dtype=np.float64).T.reshape(shape)
-        position = np.array(si.p, dtype=np.float64).T.reshape(shape)
-        direction = np.array(ray.d, dtype=np.float64).T.reshape(shape)
+        dims = (height, width, 3)
+        normal = view.crop(np.array(si.sh_frame.n, dtype=np.float64).T.reshape(dims))
+        position = view.crop(np.array(si.p, dtype=np.float64).T.reshape(dims))
+        direction = view.crop(np.array(ray.d, dtype=np.float64).T.reshape(dims))
         normal *= np.where((normal * direction).sum(-1, keepdims=True) > 0, -1.0, 1.0)
-        return normal, position, np.array(si.is_valid()).reshape(height, width)
+        return normal, position, view.crop(np.array(si.is_valid()).reshape(height, width))
 
-    def _pass(self, camera: Camera, width: int, height: int, spp: int, seed: int, max_depth: int) -> dict:
-        sensor = self._sensor(camera, width, height)
+    def _pass(self, view: Shape, spp: int, seed: int, max_depth: int) -> dict:
         # Same seed and spp: albedo averages exactly the sub-pixel rays that radiance did, so their
         # ratio is right at texture and silhouette edges.
-        return {name: self._render(name, sensor, spp, seed, max_depth) for name in ("radiance", "emission", "albedo")}
+        return {name: self._render(name, view, spp, seed, max_depth) for name in ("radiance", "emission", "albedo")}
 
     def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0, max_depth: int | None = None) -> Sample:
+        """A sample of `camera` at width × height. Its camera is the one it was rendered with:
+        aspect width / height, near and far snapped (srssis.render.shapes)."""
         check_resolution(width, height, spp)
         max_depth = self.max_depth if max_depth is None else check_max_depth(max_depth)
-        camera = camera.with_aspect(width / height)
+        view = shape(camera, width, height)
+        camera = view.camera
         t0 = time.perf_counter()
-        buffers = self._pass(camera, width, height, spp, seed, max_depth)
-        normal, position, hit = self._gbuffer(camera, width, height, seed)
+        buffers = self._pass(view, spp, seed, max_depth)
+        normal, position, hit = self._gbuffer(view, seed)
         normal = np.where(hit[..., None], normal, 0).astype(np.float32)
         depth = np.where(hit, (position - camera.position) @ camera.forward, 0).astype(np.float32)
         return Sample(camera=camera, width=width, height=height, spp=spp, seed=seed, passes=1,
@@ -255,7 +291,7 @@ class Sampler:
         """Progressive accumulation: spp more paths per pixel for the same camera and resolution."""
         check_resolution(sample.width, sample.height, spp)
         t0 = time.perf_counter()
-        new = self._pass(sample.camera, sample.width, sample.height, spp, pass_seed(sample.seed, sample.passes), sample.max_depth)
+        new = self._pass(shape(sample.camera, sample.width, sample.height), spp, pass_seed(sample.seed, sample.passes), sample.max_depth)
         total = sample.spp + spp
         mixed = {k: (getattr(sample, k) * sample.spp + new[k] * spp) / total for k in new}
         return replace(sample, spp=total, passes=sample.passes + 1,
@@ -264,14 +300,15 @@ class Sampler:
     def render_progressive(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0,
                            max_depth: int | None = None, progress: Progress | None = None,
                            start: Sample | None = None, on_pass: Callable[[Sample], None] | None = None) -> Sample:
-        """An spp-path render in passes of PASS_SPP: what `srssis render`, the still-frame service and
-        the references all do, so the same inputs give the same bits everywhere.
+        """An spp-path render in passes of PASS_SPP (fewer spp per pass above PASS_COST path samples:
+        progressive_plan): what `srssis render`, the still-frame service and the references all do,
+        so the same inputs give the same bits everywhere. Raising from `progress` stops it there.
 
         `start`, a sample of the same view made of this render's first passes (an earlier, shorter
         render of it), is continued instead of begun anew: the result is bit-identical. `on_pass`
         sees the sample after every pass (to checkpoint it), then `progress` the spp count."""
         check_resolution(width, height, spp)
-        plan = pass_plan(spp)
+        plan = progressive_plan(width, height, spp)
         sample = start
         if sample is None:
             sample = self.render(camera, width, height, plan[0], seed, max_depth)

@@ -1,17 +1,24 @@
-"""The render service: every render, still or live, goes through it, off the event loop.
+"""The render service: every render, still or live, goes through it, off the event loop, in the
+order one scheduler gives (srssis.render.schedule: live frames first, sessions round-robin, stills
+a guaranteed share, one pass at a time).
 
 A renderer has two methods, on plain, picklable data, so nothing above it assumes the renderer
 lives in this process (a pool of render processes or Ray workers can implement the same `Renderer`):
-- `still(StillRequest) -> EncodedFrame`: one sample frame rendered on request (POST /api/sample),
-  progressively in passes of PASS_SPP and encoded (PNG bytes and metadata);
-- `sample(SampleJob, previous=None) -> Sample`: a live session's sample frame in one pass, or
-  `previous` (a sample of the same view) refined by the job's spp more paths per pixel.
-`RenderService` runs both on the same worker thread(s), first come first served, so still and live
-renders never run Mitsuba at once and sessions take turns. By default one worker thread renders
-(Mitsuba already uses every core for one render). Stills wait in a bounded queue: a still that finds
-`capacity` stills rendering or waiting is refused at once (`ServiceBusy`, HTTP 503) instead of piling
-up. Live jobs are counted apart (`live_pending`) and never refused while the service is open: each
-session has at most one in hand. Each worker keeps the last few scenes loaded (`LocalRenderer`).
+- `sample(SampleJob, previous=None) -> Sample`: a sample frame in one pass of job.spp paths, or
+  `previous` (what an earlier call returned for that very view) refined by job.spp more;
+- `encode(Sample, scene) -> EncodedFrame`: the frame as `srssis render` writes it (PNG and metadata).
+A still (POST /api/sample) is run by the service as its progressive passes (StillRequest.plan):
+the first pass a job, every later one refining the last, then encoded: bit-identical to
+`srssis render`, and the scheduler, not the renderer, decides what runs between two passes.
+
+Limits: a job over the cost cap (pixels × spp, shared/constants.json `limits.max_cost`) is refused
+at once; a still stops at its next pass once past its wall-time limit (`limits.max_render_s`,
+RenderTimeout), when it is cancelled (its client went away: `cancel`, or a cancelled await) and
+when the service closes (RenderCancelled). Stills wait in a bounded queue: one that finds
+`capacity` stills in hand is refused at once (ServiceBusy, HTTP 503), as is one from a client that
+already has `max_stills_per_client` in flight (ClientBusy, HTTP 429). Live jobs are not bounded
+here: each session has at most one in hand. Workers are daemon threads, so a process can exit in
+the middle of a pass (Mitsuba cannot be interrupted inside one; see `rendering`).
 """
 
 from __future__ import annotations
@@ -20,83 +27,40 @@ import asyncio
 import base64
 import logging
 import threading
+import time
 from collections import OrderedDict
-from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
+from concurrent.futures import Future, InvalidStateError
 from pathlib import Path
-from typing import Annotated, Callable, Protocol
+from typing import Callable, Protocol
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt
-
-from srssis import SrssisError
-from srssis.camera import Camera
+from srssis.render.jobs import (ClientBusy, RenderCancelled, RenderTimeout, SampleJob, SampleRequest, ServiceBusy,
+                                StillRequest, limits)
+from srssis.render.sampler import Sample, Sampler
+from srssis.render.schedule import STILL_SHARE, Work, WorkQueue
+from srssis.render.shapes import sample_camera
 from srssis.stream.sample_io import EncodedFrame, encode_frame
-from srssis.render.sampler import DEFAULT_MAX_DEPTH, MAX_DEPTH_RANGE, Sample, Sampler, check_resolution
 
 log = logging.getLogger(__name__)
 
-DEFAULT_SPP = 16
 SCENES_PER_WORKER = 2  # billiards alone holds > 1 M triangles
 MAX_WAITING = 4
+MAX_STILLS_PER_CLIENT = 2  # stills in flight (rendering or waiting) per client address
 
-
-class SampleRequest(BaseModel):
-    """The body of POST /api/sample. `scene` is a catalog name (never a path)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    scene: str
-    camera: Camera
-    width: StrictInt
-    height: StrictInt
-    spp: StrictInt = DEFAULT_SPP
-    seed: Annotated[StrictInt, Field(ge=0, le=2**32 - 1)] = 0
-    max_depth: Annotated[StrictInt, Field(ge=MAX_DEPTH_RANGE[0], le=MAX_DEPTH_RANGE[1])] = DEFAULT_MAX_DEPTH
-
-
-@dataclass(frozen=True)
-class SampleJob:
-    """One live sample frame to render (or, with a previous sample, the spp more paths to refine
-    it by). Plain data, so it can cross a process or machine boundary."""
-
-    scene_path: str
-    camera: Camera
-    width: int
-    height: int
-    spp: int
-    seed: int = 0
-    max_depth: int = DEFAULT_MAX_DEPTH
-
-    def check(self) -> None:
-        """Raises SrssisError where the shared limits (resolution, spp) are exceeded."""
-        check_resolution(self.width, self.height, self.spp)
-
-
-@dataclass(frozen=True)
-class StillRequest(SampleJob):
-    """A still sample frame: the job rendered progressively in passes of PASS_SPP and encoded, with
-    `scene` the name recorded in the frame's metadata (the body's scene, resolved to scene_path)."""
-
-    spp: int = DEFAULT_SPP
-    scene: str = field(kw_only=True)
-
-    @classmethod
-    def from_body(cls, body: SampleRequest, scene_path: Path | str) -> "StillRequest":
-        return cls(scene=body.scene, scene_path=str(scene_path), camera=body.camera, width=body.width,
-                   height=body.height, spp=body.spp, seed=body.seed, max_depth=body.max_depth)
+__all__ = ["ClientBusy", "LocalRenderer", "RenderCancelled", "RenderService", "RenderTimeout", "Renderer", "SampleJob",
+           "SampleRequest", "ServiceBusy", "StillRequest", "data_url", "sample_response"]
 
 
 class Renderer(Protocol):
     """What the service runs on its worker threads: in this process (LocalRenderer) or, later, a
     stand-in for render workers elsewhere. Both methods take and give plain, picklable data."""
 
-    def still(self, request: StillRequest) -> EncodedFrame:
-        """request.spp paths per pixel in passes of PASS_SPP, encoded as `srssis render` writes them."""
-        ...
-
     def sample(self, job: SampleJob, previous: Sample | None = None) -> Sample:
         """A new sample of the job's view in one pass of job.spp paths (seed job.seed); or, given
         `previous` (a sample of that very view), previous refined by job.spp more paths."""
+        ...
+
+    def encode(self, sample: Sample, scene: str) -> EncodedFrame:
+        """The sample encoded as `srssis render` writes it, `scene` named in its metadata."""
         ...
 
 
@@ -125,42 +89,72 @@ class LocalRenderer:
     def cached_scenes(self) -> list[str]:
         return [k[0] for k in self._samplers]
 
-    def still(self, request: StillRequest) -> EncodedFrame:
-        request.check()
-        sample = self.sampler(request.scene_path).render_progressive(
-            request.camera, request.width, request.height, request.spp, request.seed, max_depth=request.max_depth)
-        return encode_frame(sample, request.scene)
-
     def sample(self, job: SampleJob, previous: Sample | None = None) -> Sample:
         sampler = self.sampler(job.scene_path)
         if previous is None:
             return sampler.render(job.camera, job.width, job.height, job.spp, job.seed, max_depth=job.max_depth)
-        if (previous.camera != job.camera.with_aspect(job.width / job.height)
+        if (previous.camera != sample_camera(job.camera, job.width, job.height)
                 or (previous.width, previous.height, previous.max_depth) != (job.width, job.height, job.max_depth)):
             raise ValueError("a sample is refined only by a job for its own view (camera, size, max_depth)")
         return sampler.refine(previous, job.spp)
 
+    def encode(self, sample: Sample, scene: str) -> EncodedFrame:
+        return encode_frame(sample, scene)
 
-class ServiceBusy(SrssisError):
-    """Every worker is rendering and the queue behind them is full: try again shortly."""
+
+class _Still:
+    """A still in progress: its passes so far (the service's worker runs one per step)."""
+
+    def __init__(self, request: StillRequest, max_s: float, clock: Callable[[], float]):
+        self.request, self.plan, self.max_s, self.clock = request, request.plan(), max_s, clock
+        self.sample: Sample | None = None
+        self.passes = 0
+        self.deadline: float | None = None
+
+    def step(self, renderer: Renderer, work: Work) -> tuple[bool, object]:
+        """One pass; (True, the encoded frame) after the last. Stops here if cancelled or too long."""
+        if work.cancelled:
+            raise RenderCancelled(f"the still was stopped after {self.passes} of {len(self.plan)} passes")
+        now = self.clock()
+        if self.deadline is None:
+            self.deadline = now + self.max_s
+            r = self.request
+            log.info("still %dx%d at %d spp: first render pass of %d", r.width, r.height, r.spp, len(self.plan))
+        elif now > self.deadline:
+            raise RenderTimeout(f"the still took longer than {self.max_s:g} s and was stopped after {self.passes} of "
+                                f"{len(self.plan)} passes ({sum(self.plan[:self.passes])} of {self.request.spp} spp)")
+        self.sample = renderer.sample(self.request.pass_job(self.plan[self.passes]), previous=self.sample)
+        self.passes += 1
+        if self.passes < len(self.plan):
+            return False, None
+        return True, renderer.encode(self.sample, self.request.scene)
 
 
 class RenderService:
-    """Runs a renderer off the event loop: `workers` threads, in the order the work came. At most
-    `max_waiting` stills wait behind the workers; a still beyond that is refused with ServiceBusy at
-    once. Live jobs share the threads and the order but not that bound (see the module's note)."""
+    """Runs a renderer off the event loop on `workers` daemon threads, in the scheduler's order.
+    At most `max_waiting` stills wait behind the workers (ServiceBusy beyond), at most
+    `max_stills_per_client` per named client (ClientBusy); live jobs are not bounded (see above)."""
 
-    def __init__(self, renderer: Renderer | None = None, workers: int = 1, max_waiting: int = MAX_WAITING):
-        if workers < 1 or max_waiting < 0:
-            raise ValueError("a render service needs at least one worker and a queue of 0 or more")
+    def __init__(self, renderer: Renderer | None = None, workers: int = 1, max_waiting: int = MAX_WAITING,
+                 max_stills_per_client: int = MAX_STILLS_PER_CLIENT, max_cost: int | None = None,
+                 max_render_s: float | None = None, still_share: float = STILL_SHARE, clock: Callable[[], float] = time.monotonic):
+        if workers < 1 or max_waiting < 0 or max_stills_per_client < 1:
+            raise ValueError("a render service needs at least one worker, a queue of 0 or more and 1 still per client")
         self.renderer = renderer if renderer is not None else LocalRenderer()
-        self.workers, self.max_waiting = workers, max_waiting
-        self._executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="srssis-render")
-        self._lock = threading.Lock()
-        self._pending = 0  # stills rendering + waiting
-        self._live = 0  # live jobs rendering + waiting
+        self.workers, self.max_waiting, self.max_stills_per_client = workers, max_waiting, max_stills_per_client
+        self.max_cost = limits()["max_cost"] if max_cost is None else max_cost
+        self.max_render_s = limits()["max_render_s"] if max_render_s is None else max_render_s
+        self.clock = clock
+        self._queue = WorkQueue(still_share=still_share, clock=clock)
+        self._cond = threading.Condition()
+        self._futures: dict[Work, Future] = {}
+        self._running = 0  # workers inside a step
         self._closed = False
+        self._threads = [threading.Thread(target=self._worker, name=f"srssis-render-{i}", daemon=True) for i in range(workers)]
+        for thread in self._threads:
+            thread.start()
 
+    # --- what is in hand --------------------------------------------------------------------------
     @property
     def capacity(self) -> int:
         """How many stills may be in hand (rendering or waiting) at once."""
@@ -169,56 +163,139 @@ class RenderService:
     @property
     def pending(self) -> int:
         """Stills in hand: rendering or waiting."""
-        return self._pending
+        return self._queue.still_count
 
     @property
     def live_pending(self) -> int:
         """Live jobs in hand: rendering or waiting (not bounded by capacity)."""
-        return self._live
+        return sum(1 for w in self._futures if w.live)
 
-    def _release(self, live: bool) -> None:
-        with self._lock:
-            if live:
-                self._live -= 1
-            else:
-                self._pending -= 1
+    @property
+    def rendering(self) -> bool:
+        """Whether a worker is inside a render step now (a process exiting would wait for it)."""
+        return self._running > 0
 
-    def _enqueue(self, live: bool, fn: Callable, *args) -> Future:
-        """fn(*args) on the render thread(s), counted until it ends (or is cancelled before it
-        starts), even if whoever asked has gone; a still beyond capacity raises ServiceBusy."""
-        with self._lock:
-            if self._closed:
-                raise ServiceBusy("the render service is shutting down")
-            if not live and self._pending >= self.capacity:
-                raise ServiceBusy(f"the renderer is busy ({self._pending} requests rendering or waiting); try again shortly")
-            if live:
-                self._live += 1
-            else:
-                self._pending += 1
-        try:
-            future = self._executor.submit(fn, *args)
-        except BaseException:
-            self._release(live)
-            raise
-        future.add_done_callback(lambda _future: self._release(live))
+    # --- submitting -------------------------------------------------------------------------------
+    def _add(self, work: Work) -> Future:
+        future: Future = Future()
+        self._futures[work] = future
+        self._queue.add(work)
+        self._cond.notify_all()
+        future.add_done_callback(lambda f: f.cancelled() and self.cancel(work))  # a cancelled future stops its work
         return future
 
-    def submit(self, request: StillRequest) -> Future:
-        """Queues a still; raises ServiceBusy when `capacity` stills are already in hand."""
-        return self._enqueue(False, self.renderer.still, request)
+    def submit(self, request: StillRequest, owner: str | None = None) -> Future:
+        """Queues a still; raises SrssisError over the limits, ServiceBusy when `capacity` stills are
+        in hand, ClientBusy when `owner` (a client address; None: no quota) has its quota in flight."""
+        request.check(self.max_cost)
+        with self._cond:
+            if self._closed:
+                raise ServiceBusy("the render service is shutting down")
+            if self._queue.still_count >= self.capacity:
+                raise ServiceBusy(f"the renderer is busy ({self._queue.still_count} stills rendering or waiting); try again shortly")
+            if owner is not None and self._queue.stills_of(owner) >= self.max_stills_per_client:
+                raise ClientBusy(f"{self.max_stills_per_client} stills of this client are already rendering or waiting; "
+                                 "try again when one is done")
+            work = Work(live=False, owner=owner, payload=_Still(request, self.max_render_s, self.clock))
+            return self._add(work)
 
-    async def render(self, request: StillRequest) -> EncodedFrame:
-        # A cancelled await (client gone) cancels the render if it has not started yet.
-        return await asyncio.wrap_future(self.submit(request))
+    def submit_sample(self, job: SampleJob, previous: Sample | None = None, owner: str | None = None) -> Future:
+        """Queues a live job (owner: its session, for the round-robin); raises over the limits or when closed."""
+        job.check(self.max_cost)
+        with self._cond:
+            if self._closed:
+                raise ServiceBusy("the render service is shutting down")
+            return self._add(Work(live=True, owner=owner, payload=(job, previous)))
 
-    async def sample(self, job: SampleJob, previous: Sample | None = None) -> Sample:
-        """A live sample frame (or `previous` refined by job.spp), behind whatever is queued."""
-        return await asyncio.wrap_future(self._enqueue(True, self.renderer.sample, job, previous))
+    async def render(self, request: StillRequest, owner: str | None = None) -> EncodedFrame:
+        """A still; a cancelled await (its client gone) stops it at its next pass."""
+        return await _awaited(self.submit(request, owner))
+
+    async def sample(self, job: SampleJob, previous: Sample | None = None, owner: str | None = None) -> Sample:
+        """A live sample frame (or `previous` refined by job.spp), in the scheduler's turn."""
+        return await _awaited(self.submit_sample(job, previous, owner))
+
+    def cancel(self, future_or_work) -> None:
+        """Stops a still or live job: now if it waits, at its next pass if it is rendering."""
+        with self._cond:
+            work = future_or_work if isinstance(future_or_work, Work) else next(
+                (w for w, f in self._futures.items() if f is future_or_work), None)
+            if work is None or work not in self._futures:
+                return
+            work.cancelled = True
+            if work.running:
+                return
+            self._queue.remove(work)
+            future = self._futures.pop(work)
+        _settle(future, error=RenderCancelled("the render was cancelled before it finished"))
+
+    # --- the worker -------------------------------------------------------------------------------
+    def _take(self) -> Work | None:
+        with self._cond:
+            while True:
+                if self._closed:
+                    return None
+                work, wait = self._queue.next()
+                if work is not None:
+                    work.running = True
+                    self._running += 1
+                    return work
+                self._cond.wait(wait)
+
+    def _worker(self) -> None:
+        while (work := self._take()) is not None:
+            t0 = self.clock()
+            try:
+                if work.live:
+                    job, previous = work.payload
+                    done, result = True, self.renderer.sample(job, previous)
+                else:
+                    done, result = work.payload.step(self.renderer, work)
+            except BaseException as exc:  # the caller hears of it; the worker goes on
+                done, result = True, exc
+            future = None
+            with self._cond:
+                work.running = False
+                self._running -= 1
+                self._queue.ran(work, self.clock() - t0)
+                if done or work.cancelled:
+                    self._queue.remove(work)
+                    future = self._futures.pop(work, None)
+                self._cond.notify_all()
+            if done or work.cancelled:
+                if not done:
+                    result = RenderCancelled("the render was stopped at a pass boundary")
+                if future is not None:
+                    _settle(future, None, result) if isinstance(result, BaseException) else _settle(future, result)
 
     def close(self) -> None:
-        with self._lock:
+        """Refuses new work and stops what is in hand: waiting work at once, a render at its next
+        pass. Does not wait for a pass in progress (the workers are daemon threads)."""
+        with self._cond:
             self._closed = True
-        self._executor.shutdown(wait=False, cancel_futures=True)
+            for work in self._queue.works():
+                work.cancelled = True
+            dropped = [(w, self._futures.pop(w)) for w in self._queue.works() if not w.running and w in self._futures]
+            for work, _ in dropped:
+                self._queue.remove(work)
+            self._cond.notify_all()
+        for _, future in dropped:
+            _settle(future, error=RenderCancelled("the server is shutting down"))
+
+
+def _settle(future: Future, result=None, error: BaseException | None = None) -> None:
+    try:
+        if error is not None:
+            future.set_exception(error)
+        else:
+            future.set_result(result)
+    except InvalidStateError:  # cancelled meanwhile
+        pass
+
+
+async def _awaited(future: Future):
+    # wrap_future cancels the concurrent future when this await is cancelled: the work stops (see _add)
+    return await asyncio.wrap_future(future)
 
 
 def data_url(png: bytes) -> str:

@@ -1,15 +1,15 @@
 """The FastAPI app: the parts of one server (scene catalog, render service, live sessions) on
 `app.state`, the routes (srssis.serve.routes: pages, scenes, still samples, live sessions), the
-error handlers and the client's static files."""
+access model around them (srssis.serve.security: operator token, Host allowlist, CORS, body
+limit), the error handlers and the client's static files."""
 
 from __future__ import annotations
 
-import math
 import os
+from collections.abc import Sequence
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
-from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
@@ -19,38 +19,38 @@ from srssis.render.service import RenderService
 from srssis.scene import registry
 from srssis.serve.catalog import SceneCatalog, UnknownScene
 from srssis.serve.routes import pages, sample, scenes, session
+from srssis.serve.routes import OPERATOR
 from srssis.serve.rtc_compat import use_ice_hosts
+from srssis.serve.security import clip, default_hosts, install, validation_errors
 from srssis.serve.session import SessionManager
 
 # The client's own modules and the npm packages it imports: served locally, never from a CDN.
 STATIC_MOUNTS = {"/web": paths.WEB_DIR, "/vendor/three": paths.NODE_MODULES / "three", "/vendor/lil-gui": paths.NODE_MODULES / "lil-gui" / "dist"}
 
 
-def json_safe(value):
-    """NaN and infinities (which a request may carry: Python's JSON parser accepts them) as strings."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    return value
-
-
 async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
-    # FastAPI's own handler echoes the invalid input, and fails on a NaN in it (500 instead of 422)
-    return JSONResponse(status_code=422, content={"detail": json_safe(jsonable_encoder(exc.errors()))})
+    # FastAPI's own handler echoes the whole invalid input, and fails on a NaN in it (500, not 422)
+    return JSONResponse(status_code=422, content={"detail": validation_errors(exc.errors())})
 
 
 async def _unknown_scene(_request: Request, exc: UnknownScene) -> JSONResponse:
-    return JSONResponse(status_code=404, content={"detail": str(exc)})
+    return JSONResponse(status_code=404, content={"detail": clip(str(exc), 300)})
 
 
 def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: RenderService | None = None,
-               ice_hosts: list[str] | None = None, max_sessions: int | None = None) -> FastAPI:
+               ice_hosts: list[str] | None = None, max_sessions: int | None = None, operator_token: str | None = None,
+               allowed_hosts: Sequence[str] | None = None, allowed_origins: Sequence[str] = (),
+               max_sessions_per_client: int | None = None, max_stills_per_client: int | None = None) -> FastAPI:
+    """The server. `operator_token`: what opening a session or rendering a still needs (none:
+    anyone who can reach the server may); `allowed_hosts`: the Host names it answers (default:
+    the loopback names, srssis.serve.security.default_hosts); `allowed_origins`: other origins
+    whose pages may call the API (CORS; none by default). `max_sessions_per_client`,
+    `max_stills_per_client`: what one client address may hold at once (live sessions; stills
+    rendering or waiting)."""
     catalog = SceneCatalog(default_scene)
-    service = render_service if render_service is not None else RenderService()
-    sessions = SessionManager(service, max_sessions)
+    quota = {"max_stills_per_client": max_stills_per_client} if max_stills_per_client else {}
+    service = render_service if render_service is not None else RenderService(**quota)
+    sessions = SessionManager(service, max_sessions, max_per_client=max_sessions_per_client)
     hosts = ice_hosts if ice_hosts is not None else os.environ.get("SRSSIS_ICE_HOSTS", "").split(",")
     use_ice_hosts([h.strip() for h in hosts if h.strip()])
 
@@ -64,8 +64,10 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: Rend
     app.state.catalog, app.state.render_service, app.state.sessions = catalog, service, sessions
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(UnknownScene, _unknown_scene)
-    for module in (pages, scenes, sample, session):
+    install(app, operator_token, default_hosts() if allowed_hosts is None else allowed_hosts, allowed_origins)
+    for module in (pages, scenes, session):
         app.include_router(module.router)
+    app.include_router(sample.router, dependencies=[OPERATOR])  # a still costs render time: the operator's
     for url, folder in STATIC_MOUNTS.items():
         if folder.is_dir():
             app.mount(url, StaticFiles(directory=folder), name=url.strip("/"))

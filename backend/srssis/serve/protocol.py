@@ -49,25 +49,52 @@ class BadMessage(ValueError):
     pass
 
 
-def parse_up(raw: str | bytes) -> PoseMessage | OptionsMessage | PingMessage:
-    """A client message, or BadMessage saying in one line what is wrong with it."""
-    if isinstance(raw, bytes):
+MODELS = {"pose": PoseMessage, "options": OptionsMessage, "ping": PingMessage}
+REASON_MAX_CHARS = 200  # an error reply names what is wrong, never echoes more of the input than this
+
+
+def _decode(raw: str | bytes) -> object:
+    """The JSON value of a message; BadMessage for anything that is not one, whatever the decoder
+    raised: invalid UTF-8 (a text message whose bytes are not UTF-8 arrives as bytes: see
+    srssis.serve.rtc_compat.tolerate_bad_text), nesting deeper than Python's recursion limit
+    (RecursionError), an integer of more digits than Python converts (ValueError), and the rest."""
+    if isinstance(raw, (bytes, bytearray, memoryview)):
+        try:
+            bytes(raw).decode("utf-8")
+        except UnicodeDecodeError:
+            raise BadMessage("text that is not UTF-8 is not part of the protocol") from None
         raise BadMessage("binary messages are not part of the protocol")
+    if not isinstance(raw, str):
+        raise BadMessage(f"a message of type {type(raw).__name__} is not part of the protocol")
     if len(raw) > PROTOCOL["max_message_bytes"]:
         raise BadMessage(f"message of {len(raw)} bytes exceeds {PROTOCOL['max_message_bytes']}")
     try:
-        data = json.loads(raw, parse_constant=lambda c: float(c))
+        return json.loads(raw, parse_constant=lambda c: float(c))
     except json.JSONDecodeError as exc:
         raise BadMessage(f"not JSON ({exc.msg})") from None
+    except RecursionError:
+        raise BadMessage("not JSON the server reads (nested too deeply)") from None
+    except (ValueError, TypeError, OverflowError, MemoryError) as exc:  # e.g. a 5000-digit integer
+        raise BadMessage(f"not JSON the server reads ({type(exc).__name__})") from None
+
+
+def parse_up(raw: str | bytes) -> PoseMessage | OptionsMessage | PingMessage:
+    """A client message, or BadMessage saying in one line what is wrong with it. Nothing else is
+    raised, whatever the input: every decode failure is a BadMessage (an `error` reply)."""
+    data = _decode(raw)
     kind = data.get("type") if isinstance(data, dict) else None
-    model = {"pose": PoseMessage, "options": OptionsMessage, "ping": PingMessage}.get(kind)
+    model = MODELS.get(kind) if isinstance(kind, str) else None
     if model is None:
-        raise BadMessage(f"unknown message type {kind!r}")
+        named = repr(kind) if isinstance(kind, str) or kind is None else f"of JSON type {type(kind).__name__}"
+        raise BadMessage(f"unknown message type {named}"[:REASON_MAX_CHARS])
     try:
         return model.model_validate(data)
     except ValidationError as exc:
         first = exc.errors()[0]
-        raise BadMessage(f"{kind}: {'.'.join(map(str, first['loc'])) or 'message'}: {first['msg']}") from None
+        where = ".".join(map(str, first["loc"])) or "message"
+        raise BadMessage(f"{kind}: {where}: {first['msg']}"[:REASON_MAX_CHARS]) from None
+    except (RecursionError, ValueError, TypeError) as exc:  # pydantic's own guards, should any escape it
+        raise BadMessage(f"{kind}: not a valid message ({type(exc).__name__})") from None
 
 
 def frame_message(seq: int, pose_seq: int, pose_t: float | None, meta: dict, size: int, kbps: float, converged: bool) -> str:

@@ -27,6 +27,18 @@ facts in shared/FACTS.md hold for aiortc 1.16–1.17).
   groups are the classical X25519 and P-256 (`SSL_CTX_set1_curves_list`, so a ClientHello is
   about 300 bytes and a server flight about 1 kB), and everything OpenSSL wrote is drained and
   sent as datagrams of whole records, at most `DTLS_DATAGRAM_BYTES` each.
+- `transport_activity`: a session's liveness must not rest on the page's main thread (its pings
+  stall for seconds behind a long task), so the server watches what the browser's network stack
+  sends on its own: ICE checks, answers to the server's consent checks, and every other datagram
+  (RTCP reports, DTLS, SCTP). aioice counts all three per candidate pair (its public
+  `Connection.get_statistics()`), but aiortc exposes no way to the aioice `Connection` under its
+  `RTCIceTransport` but the private `_connection`; read-only, nothing is patched.
+- `tolerate_bad_text`: aiortc decodes a text message (SCTP PPID 51) with `bytes.decode("utf8")`
+  inside `RTCSctpTransport._data_channel_receive`, so a peer sending bytes that are not UTF-8, or
+  a malformed channel-open request, raises inside aiortc's receive loop and ends the whole
+  connection. That method is wrapped on the session's transport: such text reaches the channel as
+  bytes (which the session answers with an `error`), and any other failure in it drops that one
+  message, logged, instead of the connection.
 """
 
 from __future__ import annotations
@@ -138,3 +150,60 @@ def whole_dtls_records() -> None:
     certificate._create_ssl_context = classical_context
     transport._write_ssl = write_whole_records
     transport._srssis_whole_records = True
+
+
+def transport_activity(pc) -> Callable[[], int] | None:
+    """A counter of what the remote peer has sent on `pc`'s transport (an aiortc RTCPeerConnection,
+    offered): authenticated ICE checks received, answers to consent checks, and datagrams from
+    the selected pair's remote address. Only its changes mean anything (pairs come and go). None,
+    with a warning, where this aiortc/aioice has no such counts: liveness then rests on the data
+    channel's messages alone."""
+    def connections() -> list:
+        transports = [pc.sctp] if pc.sctp is not None else []
+        transports += [t.sender for t in pc.getTransceivers()]
+        found = {}
+        for transport in transports:  # RTCSctpTransport / RTCRtpSender → RTCDtlsTransport → RTCIceTransport
+            ice = getattr(getattr(transport, "transport", None), "transport", None)
+            connection = getattr(ice, "_connection", None)
+            if connection is not None:
+                found[id(connection)] = connection
+        return list(found.values())
+
+    def count() -> int:
+        return sum(s.requests_received + s.responses_received + s.packets_received
+                   for connection in connections() for s in connection.get_statistics())
+
+    try:
+        if not connections():
+            raise AttributeError("no RTCIceTransport._connection")
+        count()
+    except AttributeError as exc:
+        log.warning("this aiortc/aioice gives no transport counts (%s): liveness rests on the data channel", exc)
+        return None
+    return count
+
+
+def tolerate_bad_text(sctp) -> bool:
+    """Text that is not UTF-8 reaches `sctp`'s data channels as bytes, and a message aiortc fails
+    to handle is dropped rather than ending the connection (see the module's notes). False, with
+    a warning, where this aiortc has no such method."""
+    from aiortc import rtcsctptransport
+
+    original = getattr(sctp, "_data_channel_receive", None)
+    if original is None:
+        log.warning("this aiortc has no RTCSctpTransport._data_channel_receive: text that is not UTF-8 ends the connection")
+        return False
+
+    async def receive(stream_id: int, pp_id: int, data: bytes) -> None:
+        if pp_id == rtcsctptransport.WEBRTC_STRING:
+            try:
+                data.decode("utf-8")
+            except UnicodeDecodeError:
+                pp_id = rtcsctptransport.WEBRTC_BINARY
+        try:
+            await original(stream_id, pp_id, data)
+        except Exception as exc:  # noqa: BLE001 - one bad message, not the whole connection
+            log.warning("data-channel message dropped (stream %d, ppid %d): %s: %s", stream_id, pp_id, type(exc).__name__, str(exc)[:200])
+
+    sctp._data_channel_receive = receive
+    return True

@@ -200,3 +200,27 @@ def test_environment_lights_the_scene_and_fills_the_sky(tmp_path, kind):
     # an open floor under a uniform sky receives E = π·L, so eq. 4 gives I = L
     near = s.hit & (np.linalg.norm(s.position - [0, 0, -1.5], axis=-1) < 1.2)
     np.testing.assert_allclose(s.irradiance[near].mean(0), sky, rtol=0.05)
+
+
+def test_a_progressive_render_stops_at_the_pass_whose_progress_raises(sampler, sample):
+    class Stop(Exception):
+        pass
+
+    passes = []
+
+    def progress(done, total):
+        if done >= 32:
+            raise Stop
+
+    with pytest.raises(Stop):
+        sampler.render_progressive(sample.camera, 24, 16, 128, seed=1, progress=progress, on_pass=passes.append)
+    assert [s.spp for s in passes] == [32]  # the first of four passes, and no other
+
+
+def test_large_renders_go_in_passes_of_bounded_cost():
+    from srssis.render.sampler import PASS_COST, PASS_SPP, progressive_plan
+
+    assert progressive_plan(256, 256, 80) == [PASS_SPP, PASS_SPP, 16]  # up to 256² as ever: 32 spp a pass
+    plan = progressive_plan(1024, 1024, 32)  # one pass of 32 spp here held the render thread 28-57 s
+    assert sum(plan) == 32 and all(1024 * 1024 * n <= PASS_COST for n in plan)
+    assert progressive_plan(4096, 4096, 3) == [1, 1, 1]  # one spp is the least a pass can be

@@ -1,12 +1,10 @@
-"""POST /api/sample (the still-frame sample source) and the RenderService behind it."""
+"""POST /api/sample (the still-frame sample source) with real Mitsuba, and the LocalRenderer behind it."""
 
-import asyncio
 import base64
 import io
 import json
 import subprocess
 import sys
-import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -15,18 +13,16 @@ import pytest
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from srssis import SrssisError
-
 from srssis.stream import codec
 
 from srssis import conventions
 from srssis.serve.app import create_app
 from srssis.camera import Camera
-from srssis.stream.sample_io import EncodedFrame, mean_irradiance
+from srssis.stream.sample_io import mean_irradiance
 from srssis.render.sampler import Sample, Sampler
 from srssis.scene.gltf import load_gltf
 from srssis.scene import registry
-from srssis.render.service import LocalRenderer, RenderService, SampleJob, ServiceBusy, StillRequest
+from srssis.render.service import LocalRenderer, SampleJob
 
 SRSSIS = str(Path(sys.executable).with_name("srssis"))
 PNG_PREFIX = "data:image/png;base64,"
@@ -35,7 +31,7 @@ PNG_PREFIX = "data:image/png;base64,"
 @pytest.fixture(scope="module")
 def client():
     app = create_app()
-    with TestClient(app) as c:
+    with TestClient(app, base_url="http://127.0.0.1") as c:  # a Host the server answers (srssis.serve.security)
         yield c
 
 
@@ -154,11 +150,13 @@ def test_missing_fields_are_422(client, cornell_pose):
         ({"width": 8192, "height": 4096}, "exceeds"),
         ({"spp": 0}, "spp"),
         ({"spp": 10**6}, "spp"),
+        ({"width": 4096, "height": 4096, "spp": 65536}, "path samples"),  # within each limit, but 21 days here
     ],
 )
 def test_beyond_the_shared_limits_is_400(client, cornell_pose, change, needle):
     limits = conventions.constants()["limits"]
     assert 8192 * 4096 > limits["max_pixels"] and 10**6 > limits["max_spp"]
+    assert 4096 * 4096 <= limits["max_pixels"] and 65536 <= limits["max_spp"] and 4096 * 4096 * 65536 > limits["max_cost"]
     r = client.post("/api/sample", json=body(cornell_pose, **change))
     assert r.status_code == 400 and needle in r.json()["detail"], r.text
 
@@ -168,146 +166,7 @@ def test_defaults(client, cornell_pose):
     assert (m["spp"], m["seed"], m["max_depth"]) == (16, 0, 8)
 
 
-# --- the RenderService, with a fake renderer --------------------------------------------------------
-
-class SlowRenderer:
-    """Blocks every render until released; counts what it rendered."""
-
-    def __init__(self):
-        self.gate = threading.Event()
-        self.started = threading.Semaphore(0)
-        self.done = []
-
-    def still(self, request: StillRequest) -> EncodedFrame:
-        self.started.release()
-        assert self.gate.wait(30)
-        if request.seed == 666:
-            raise SrssisError("the renderer refused")
-        self.done.append(request.seed)
-        return EncodedFrame(png=b"png", meta={"seed": request.seed, "mean_irradiance": [1.0, 2.0, 3.0]})
-
-    def sample(self, job: SampleJob, previous=None):
-        self.started.release()
-        assert self.gate.wait(30)
-        self.done.append(("live", job.seed))
-        return ("sample", job.seed, previous)
-
-
-def _request(seed=0):
-    cam = Camera.look_at((0, 1, 3), (0, 1, 0))
-    return StillRequest(scene="fake", scene_path="/nowhere.glb", camera=cam, width=8, height=8, seed=seed)
-
-
-def test_service_refuses_beyond_one_rendering_and_four_waiting():
-    fake = SlowRenderer()
-    service = RenderService(fake, workers=1, max_waiting=4)
-    try:
-        futures = [service.submit(_request(i)) for i in range(5)]
-        assert fake.started.acquire(timeout=10)  # the first is rendering, four wait
-        assert service.pending == 5 == service.capacity
-        with pytest.raises(ServiceBusy, match="busy"):
-            service.submit(_request(99))
-        fake.gate.set()
-        assert [f.result(timeout=30).meta["seed"] for f in futures] == [0, 1, 2, 3, 4]
-        assert fake.done == [0, 1, 2, 3, 4]  # in order, one at a time
-        assert service.pending == 0
-        assert service.submit(_request(5)).result(timeout=30).meta["seed"] == 5  # room again
-    finally:
-        fake.gate.set()
-        service.close()
-
-
-def test_service_render_is_async_and_passes_errors_on():
-    fake = SlowRenderer()
-    fake.gate.set()
-    service = RenderService(fake)
-
-    async def main():
-        frames = await asyncio.gather(*(service.render(_request(i)) for i in range(3)))
-        with pytest.raises(SrssisError, match="refused"):
-            await service.render(_request(666))
-        return frames
-
-    try:
-        assert [f.meta["seed"] for f in asyncio.run(main())] == [0, 1, 2]
-        assert service.pending == 0
-    finally:
-        service.close()
-
-
-def test_a_cancelled_waiting_request_frees_its_slot():
-    fake = SlowRenderer()
-    service = RenderService(fake, max_waiting=1)
-    try:
-        running, waiting = service.submit(_request(0)), service.submit(_request(1))
-        assert fake.started.acquire(timeout=10)
-        with pytest.raises(ServiceBusy):
-            service.submit(_request(2))
-        assert waiting.cancel() and service.pending == 1
-        queued = service.submit(_request(3))
-        fake.gate.set()
-        assert running.result(timeout=30) and queued.result(timeout=30)
-        assert fake.done == [0, 3]
-    finally:
-        fake.gate.set()
-        service.close()
-
-
-def test_endpoint_answers_503_when_the_queue_is_full(cornell_pose):
-    fake = SlowRenderer()
-    service = RenderService(fake, max_waiting=1)
-    try:
-        with TestClient(create_app(render_service=service)) as c:
-            held = [service.submit(_request(i)) for i in range(2)]
-            r = c.post("/api/sample", json=body(cornell_pose))
-            assert r.status_code == 503 and "busy" in r.json()["detail"] and r.headers["retry-after"]
-            fake.gate.set()
-            for f in held:
-                f.result(timeout=30)
-            ok = c.post("/api/sample", json=body(cornell_pose, seed=7))
-            assert ok.status_code == 200 and ok.json() == {"meta": {"seed": 7, "mean_irradiance": [1.0, 2.0, 3.0]},
-                                                           "encoded": PNG_PREFIX + base64.b64encode(b"png").decode(),
-                                                           "mean_irradiance": [1.0, 2.0, 3.0]}
-    finally:
-        fake.gate.set()
-        service.close()
-
-
-def _job(seed=0, spp=4):
-    return SampleJob(scene_path="/nowhere.glb", camera=Camera.look_at((0, 1, 3), (0, 1, 0)), width=8, height=8, spp=spp, seed=seed)
-
-
-def test_live_jobs_take_their_turn_with_stills_and_are_never_refused():
-    fake = SlowRenderer()
-    service = RenderService(fake, max_waiting=1)
-
-    async def main():
-        stills = [service.submit(_request(i)) for i in range(2)]
-        assert fake.started.acquire(timeout=10)
-        with pytest.raises(ServiceBusy):
-            service.submit(_request(9))  # stills are bounded
-        live = [asyncio.ensure_future(service.sample(_job(10 + i), previous=i or None)) for i in range(3)]
-        await asyncio.sleep(0.05)
-        assert (service.pending, service.live_pending) == (2, 3)  # live jobs are counted apart, and queued
-        fake.gate.set()
-        results = await asyncio.gather(*live)
-        assert [f.result(timeout=30).meta["seed"] for f in stills] == [0, 1]
-        return results
-
-    try:
-        assert asyncio.run(main()) == [("sample", 10, None), ("sample", 11, 1), ("sample", 12, 2)]
-        assert fake.done == [0, 1, ("live", 10), ("live", 11), ("live", 12)]  # one thread, first come first served
-        assert (service.pending, service.live_pending) == (0, 0)
-    finally:
-        fake.gate.set()
-        service.close()
-
-    async def after_close():
-        with pytest.raises(ServiceBusy, match="shutting down"):
-            await service.sample(_job())
-
-    asyncio.run(after_close())
-
+# --- the LocalRenderer (the service's scheduling and limits: test_service_work.py) ----------------
 
 def test_local_renderer_samples_and_refines_bit_identically_to_the_sampler():
     scene = load_gltf(registry.resolve("cornell"))

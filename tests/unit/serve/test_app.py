@@ -15,7 +15,7 @@ from srssis.scene import registry
 
 @pytest.fixture(scope="module")
 def client():
-    return TestClient(create_app())
+    return TestClient(create_app(), base_url="http://127.0.0.1")
 
 
 def test_root_serves_the_client(client):
@@ -66,7 +66,7 @@ def test_shared_constants_are_served_verbatim(client):
 def test_a_user_glb_can_be_the_default_scene(tmp_path):
     path = tmp_path / "mine.glb"
     path.write_bytes(registry.builtin_path("cornell").read_bytes())
-    client = TestClient(create_app(default_scene=str(path)))
+    client = TestClient(create_app(default_scene=str(path)), base_url="http://127.0.0.1")
     assert [s["name"] for s in client.get("/api/scenes").json() if s["default"]] == ["mine"]
     assert client.get("/scenes/mine.glb").content == path.read_bytes()
 
@@ -88,7 +88,7 @@ def test_session_requests_are_held_to_the_shared_limits(client):
 
 
 def test_unknown_sessions_are_404_and_the_list_starts_empty(client):
-    assert client.get("/api/sessions").json() == []
+    assert client.get("/api/sessions").json() == {"count": 0, "max": protocol.PROTOCOL["limits"]["max_sessions"], "states": {}}
     assert client.post("/api/session/nope/answer", json={"sdp": "x", "type": "answer"}).status_code == 404
     assert client.delete("/api/session/nope").status_code == 404
     assert client.get("/api/session/nope/frames/0").status_code == 404

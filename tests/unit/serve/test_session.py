@@ -53,6 +53,10 @@ class FakePeer:
         self.on_open, self.on_message, self.on_keyframe, self.on_gone = on_open, on_message, on_keyframe, on_gone
         self.out: list = []  # ("text", dict) and ("packets", n)
         self.connection_state, self.channel_state, self.closed = "new", "none", False
+        self.count: int | None = None  # the transport's counter (None: not readable)
+
+    def transport_count(self) -> int | None:
+        return self.count
 
     async def offer(self) -> str:
         return "v=0 fake offer"
@@ -79,7 +83,7 @@ class FakeService:
     def __init__(self, make_sample, fail: bool = False):
         self.make_sample, self.jobs, self.fail = make_sample, [], fail
 
-    async def sample(self, job, previous=None):
+    async def sample(self, job, previous=None, owner=None):
         self.jobs.append((job, previous))
         if self.fail:
             raise RuntimeError("the renderer fell over")

@@ -56,6 +56,9 @@ this page lists what the server has.</p>
 <li><code>/scenes/NAME.glb</code>: the scene file both halves render</li>
 <li><code>POST /api/sample</code> <code>{{"scene", "camera", "width", "height", "spp", "seed", "max_depth"}}</code>: one sample
 frame rendered now, as <code>{{"meta", "encoded" (PNG data URL), "mean_irradiance"}}</code></li>
+<li><code>POST /api/session</code>: a live session, as <code>{{"session", "token", "sdp", "type": "offer"}}</code>; its answer
+(<code>POST /api/session/ID/answer</code>), <code>DELETE</code>, state and frames need <code>Authorization: Bearer &lt;token&gt;</code>;
+<a href="/api/sessions">/api/sessions</a>: how many there are. With an operator token set, opening a session and a still need it too.</li>
 <li><a href="/shared/constants.json">/shared/constants.json</a>, <a href="/shared/camera.schema.json">/shared/camera.schema.json</a>: the shared conventions</li>
 <li><a href="/docs">/docs</a>: OpenAPI</li>
 <li><a href="/web/inspect.html?scene={html.escape(catalog.default)}">/web/inspect.html?scene=NAME</a>: the scene as three.js loads it</li></ul></body></html>"""

@@ -1,30 +1,37 @@
 """One live session: it ties a peer connection (peer.py), the sampling decisions (scheduler.py)
 and the video out (framing.py) together, renders through the shared render service, and ends
-itself when the client goes away (closed channel or connection, silence, never connecting)."""
+itself when the client goes away: a closed channel or connection, or what its watchdog
+(liveness.py) says (no answer, no connection or no pose in time; a transport gone silent)."""
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import os
 import time
 import uuid
+from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
 import numpy as np
 
+from srssis.render.sampler import spp_within
 from srssis.render.service import SampleJob
 from srssis.serve import protocol
 from srssis.serve.protocol import BadMessage
 from srssis.serve.session.framing import VideoOut
 from srssis.serve.session.limits import ErrorLimiter, MessageRate
+from srssis.serve.session.liveness import Watchdog
 from srssis.serve.session.options import SessionOptions
 from srssis.serve.session.peer import Peer
 from srssis.serve.session.scheduler import Render, Scheduler
 
 log = logging.getLogger(__name__)
 
-CONNECT_TIMEOUT_S = 30.0
-WATCH_INTERVAL_S = 1.0
+# Every session's video encoding, off the event loop: a few threads made once and kept (asyncio's
+# default executor grows by one thread whenever all are busy, so its size after a soak depended on
+# the load's peaks), one per core at most.
+ENCODING = ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1), thread_name_prefix="srssis-encode")
 
 
 class LiveSession:
@@ -40,8 +47,8 @@ class LiveSession:
         self.peer = peer_factory(options.codec, on_open=self._hello, on_message=self.receive,
                                  on_keyframe=self._keyframe_requested, on_gone=self._gone)
         self.messages, self.errors = MessageRate(), ErrorLimiter()
-        self.started = self.last_heard = time.monotonic()
-        self.heard = False  # any message yet: the silence watchdog starts with the first
+        self.started = time.monotonic()
+        self.watchdog = Watchdog()
         self.keyframe_requested = False
         self.closed = False
         self._wake = asyncio.Event()
@@ -62,29 +69,38 @@ class LiveSession:
     # --- signalling ---------------------------------------------------------------------------
     async def offer(self) -> str:
         sdp = await self.peer.offer()
-        asyncio.get_running_loop().call_later(CONNECT_TIMEOUT_S, self._close_if_unconnected)
+        self._tasks.append(asyncio.create_task(self._watch()))  # from now on: the answer is due
         return sdp
 
     async def accept(self, answer_sdp: str) -> None:
         await self.peer.accept(answer_sdp)
-        self._tasks = [asyncio.create_task(self._run()), asyncio.create_task(self._watch())]
+        self.watchdog.answered()
+        self._tasks.append(asyncio.create_task(self._run()))
 
     # --- messages -----------------------------------------------------------------------------
     def _hello(self) -> None:
+        self.watchdog.opened()
         self.peer.send(protocol.hello_message(self.id, self.options.codec, self.video.encoder.bitrate, self.options.mode))
 
     def receive(self, raw) -> None:
-        """One message from the client, as it came off the channel."""
-        self.last_heard = time.monotonic()
-        self.heard = True
-        if self.messages.flooding():
-            return self._reject("too many messages: ignored")
+        """One message from the client, as it came off the channel. It never raises (it runs inside
+        aiortc's receive loop, where an exception would end the connection): whatever is wrong with
+        a message is an `error` reply, and the session goes on."""
         try:
-            message = protocol.parse_up(raw)
-        except BadMessage as exc:
-            return self._reject(str(exc))
-        if self.scheduler.receive(message):
-            self._wake.set()
+            self.watchdog.heard()
+            if self.messages.flooding():
+                return self._reject("too many messages: ignored")
+            try:
+                message = protocol.parse_up(raw)
+            except BadMessage as exc:
+                return self._reject(str(exc))
+            if isinstance(message, protocol.PoseMessage):
+                self.watchdog.heard(pose=True)
+            if self.scheduler.receive(message):
+                self._wake.set()
+        except Exception:  # a bug of ours: still one message, not the session
+            log.exception("session %s: a message could not be handled", self.id)
+            self._reject("the server could not handle this message")
 
     def _reject(self, why: str) -> None:
         if self.errors.allow():
@@ -114,7 +130,7 @@ class LiveSession:
                 if self.closed:
                     continue
                 self.scheduler.sent(sample)
-                packets, text = await loop.run_in_executor(None, self.video.encode, sample, step.pose,
+                packets, text = await loop.run_in_executor(ENCODING, self.video.encode, sample, step.pose,
                                                            self.scheduler.last_render_ms, self.scheduler.converged(sample))
                 self.peer.send(text)  # the metadata first: the frame it describes follows on the track
                 self.peer.push(packets)
@@ -128,31 +144,31 @@ class LiveSession:
             await self.close()
 
     async def _render(self, step: Render):
-        """One render on the shared render thread(s), behind whatever is queued there, timed for
-        the cost model (queueing included: sessions take turns)."""
+        """One render on the shared render thread(s), in the service's turn (live first, sessions
+        round-robin), timed for the cost model (queueing included: sessions take turns). No job
+        costs more than one pass of render work (PASS_COST path samples, at least 1 spp)."""
+        pixels = step.width * step.height
+        spp = min(step.spp, spp_within(pixels))
         job = SampleJob(scene_path=self.options.scene_path, camera=step.camera, width=step.width, height=step.height,
-                        spp=step.spp, seed=self.video.seq)
+                        spp=spp, seed=self.video.seq)
         t0 = time.perf_counter()
-        sample = await self.service.sample(job, previous=step.previous)
-        self.scheduler.measured(1000 * (time.perf_counter() - t0), step.spp, step.width * step.height)
+        sample = await self.service.sample(job, previous=step.previous, owner=self.id)
+        self.scheduler.measured(1000 * (time.perf_counter() - t0), spp, pixels)
         return sample
 
     # --- lifecycle ----------------------------------------------------------------------------
     def _gone(self) -> None:
         asyncio.ensure_future(self.close())
 
-    def _close_if_unconnected(self) -> None:
-        if not self.closed and (self.peer.connection_state != "connected" or not self.heard):
-            self._gone()
-
     async def _watch(self) -> None:
-        """A client that vanished without closing (a killed tab) falls silent: release it. Until
-        its first message the connect timeout applies instead (ICE, DTLS and SCTP take a while)."""
-        timeout = protocol.PROTOCOL["limits"]["silence_timeout_s"]
+        """Releases a session whose client never answers, connects or sends a pose in time, or
+        whose peer has vanished without closing (a killed browser, a lost network): its transport
+        falls silent (liveness.py). A page whose main thread is busy is still there."""
         while not self.closed:
-            await asyncio.sleep(WATCH_INTERVAL_S)
-            if self.heard and time.monotonic() - self.last_heard > timeout:
-                log.info("session %s silent for %.0f s: closing", self.id, timeout)
+            await asyncio.sleep(self.watchdog.interval)
+            reason = self.watchdog.check(self.peer.transport_count())
+            if reason is not None:
+                log.info("session %s: %s: closing", self.id, reason)
                 await self.close()
 
     async def close(self) -> None:
@@ -169,5 +185,7 @@ class LiveSession:
         try:
             await self.peer.close()
         finally:
+            self.video.sent_images.clear()
+            self._tasks = []
             self.on_closed(self)
         log.info("session %s closed after %d frames (%s)", self.id, self.frames_sent, reached)

@@ -12,7 +12,7 @@ from typing import Callable
 from aiortc import MediaStreamTrack, RTCPeerConnection, RTCRtpSender, RTCSessionDescription
 
 from srssis.serve import protocol
-from srssis.serve.rtc_compat import on_keyframe_request, whole_dtls_records
+from srssis.serve.rtc_compat import on_keyframe_request, tolerate_bad_text, transport_activity, whole_dtls_records
 
 whole_dtls_records()  # before any peer connection exists: see rtc_compat
 
@@ -48,6 +48,7 @@ class Peer:
         self.pc: RTCPeerConnection | None = None
         self.track = PacketTrack()
         self.channel = None
+        self._activity = None  # srssis.serve.rtc_compat.transport_activity, once offered
 
     @property
     def connection_state(self) -> str:
@@ -65,16 +66,24 @@ class Peer:
         self.channel.on("message", self.on_message)
         self.channel.on("open", self.on_open)
         self.channel.on("close", self.on_gone)
+        tolerate_bad_text(self.pc.sctp)  # text that is not UTF-8 is answered, not the end of the connection
         transceiver = self.pc.addTransceiver(self.track, direction="sendonly")
         codecs = [c for c in RTCRtpSender.getCapabilities("video").codecs if c.mimeType == MIME[self.codec]]
         transceiver.setCodecPreferences(codecs)  # before setRemoteDescription, or aiortc ignores it
-        on_keyframe_request(transceiver.sender, self.on_keyframe)
+        on_keyframe_request(transceiver.sender, lambda: self.on_keyframe())  # the callback of the moment: see close()
         await self.pc.setLocalDescription(await self.pc.createOffer())
+        self._activity = transport_activity(self.pc)
         return self.pc.localDescription.sdp
 
     async def accept(self, answer_sdp: str) -> None:
         """The browser's answer: ICE, DTLS and SCTP then go their way."""
         await self.pc.setRemoteDescription(RTCSessionDescription(sdp=answer_sdp, type="answer"))
+
+    def transport_count(self) -> int | None:
+        """What the browser's network stack has sent so far (ICE checks, consent answers, RTCP,
+        DTLS, SCTP): it changes while the peer is there, whatever its page's main thread does.
+        None where it cannot be read."""
+        return self._activity() if self._activity is not None else None
 
     def _on_state(self) -> None:
         if self.pc.connectionState in GONE:
@@ -89,5 +98,19 @@ class Peer:
             self.track.push(packet)
 
     async def close(self) -> None:
+        """Closes the connection and lets go of the session: aiortc's objects form reference
+        cycles that only the cyclic collector frees, so nothing in them may keep the session (its
+        encoder, its frames) alive until it runs."""
         if self.pc is not None:
             await self.pc.close()
+            self.pc.remove_all_listeners()
+        if self.channel is not None:
+            self.channel.remove_all_listeners()
+        self.on_open = self.on_keyframe = self.on_gone = _ignore
+        self.on_message = _ignore
+        while not self.track.queue.empty():  # packets never sent
+            self.track.queue.get_nowait()
+
+
+def _ignore(*_args) -> None:
+    pass

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from srssis.camera import Camera
+from srssis.render.shapes import sample_camera
 from srssis.serve.protocol import OptionsMessage, PoseMessage
 
 MOVING_SPP_RANGE = (1, 64)
@@ -104,7 +105,9 @@ class Scheduler:
         width, height = self.options.sample_size()
         camera = pose.camera.with_aspect(width / height)
         last = self.sample
-        same_view = last is not None and last.camera == camera and (last.width, last.height) == (width, height)
+        # the sample's camera is as rendered (clip planes snapped: srssis.render.shapes), so compare so
+        same_view = (last is not None and (last.width, last.height) == (width, height)
+                     and sample_camera(last.camera, width, height) == sample_camera(camera, width, height))
         if same_view and self.converged(last):
             return Resend(pose, last) if keyframe_due else None
         spp = self.budget_spp(width * height)

@@ -1,0 +1,29 @@
+"""The soak, bounded for CI (about 2 minutes): 4 Chromium clients moving their cameras while a
+fifth opens and closes 50 sessions one after another, against a server process of its own
+(srssis.bench.soak; `srssis soak --minutes N` runs a longer one by hand, docs/soak.md). After a
+warm-up under the same load, the server must come back to where it was once every session has
+closed: RSS within 20 MB, threads and open files no more, no session listed. Before, 100 cycles
+took RSS from 279 to 421 MB, still 421 MB after 20 s idle."""
+
+import json
+
+import pytest
+
+from srssis.bench.soak import run_soak, serve_process
+
+MAX_GROWTH_MB = 20.0
+
+
+@pytest.mark.slow
+def test_memory_threads_and_fds_come_back_after_a_soak(browser, tmp_path):
+    with serve_process(tmp_path / "serve.log") as (url, pid):
+        result = run_soak(url, pid, browser, movers=4, warmup_s=20, cycles=50, log=print)
+    print(result.markdown())
+    (tmp_path / "soak.json").write_text(json.dumps(result.as_dict(), indent=2))
+    soak = result.soak
+    assert soak.cycles == 50 and not soak.failures, soak.failures
+    assert all(frames > 0 for frames in soak.mover_frames), soak.mover_frames
+    assert result.sessions_left == 0
+    assert result.growth_mb <= MAX_GROWTH_MB, result.markdown()
+    assert result.after.threads <= result.baseline.threads, result.markdown()
+    assert result.after.fds <= result.baseline.fds, result.markdown()
