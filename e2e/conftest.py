@@ -1,20 +1,10 @@
 """End-to-end fixtures: the real server (uvicorn in a subprocess) and real headless Chromium."""
 
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 
-from srssis.bench.harness import chromium
-from srssis.bench.soak import serve_process
-
-
-@contextmanager
-def running_server(log_path: Path, *args: str):
-    """`srssis serve` in its own process group on a free port (loopback host candidates), its
-    output in a file (a pipe nobody reads would fill and stall it); yields its URL."""
-    with serve_process(log_path, *args) as (url, _pid):
-        yield url
+from srssis.bench.harness import chromium, running_server
 
 
 def pytest_collection_modifyitems(config, items):

@@ -227,7 +227,7 @@ def test_a_50_mb_body_is_refused_unread_and_an_unknown_host_refused(bystander, s
 
 
 def test_a_server_with_an_operator_token_refuses_a_page_without_it(browser, tmp_path):
-    from conftest import running_server
+    from srssis.bench.harness import running_server
 
     secret = "operator-secret-for-the-test"
     with running_server(tmp_path / "serve.log", "--token", secret) as url:

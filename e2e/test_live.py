@@ -252,7 +252,7 @@ def test_the_client_ignores_messages_outside_the_protocol(page, server):
 
 
 def test_server_shutdown_closes_every_peer(browser, tmp_path):
-    from conftest import running_server
+    from srssis.bench.harness import running_server
 
     pages = [browser.new_page() for _ in range(2)]
     try:

@@ -24,7 +24,7 @@ RELEASED_WITHIN_S = 10.0
 
 @pytest.fixture(scope="module")
 def own_server(tmp_path_factory):
-    from conftest import running_server  # here: at import time, another conftest may be the one named so
+    from srssis.bench.harness import running_server
 
     log = tmp_path_factory.mktemp("liveness") / "serve.log"
     with running_server(log) as url:

@@ -9,7 +9,8 @@ import json
 
 import pytest
 
-from srssis.bench.soak import run_soak, serve_process
+from srssis.bench.harness import serve_process
+from srssis.bench.soak import run_soak
 
 MAX_GROWTH_MB = 20.0
 

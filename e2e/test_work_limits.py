@@ -14,7 +14,8 @@ import urllib.request
 from pathlib import Path
 from urllib.parse import urlsplit
 
-from srssis.bench.soak import open_page, serve_process
+from srssis.bench.harness import serve_process
+from srssis.bench.soak import open_page
 from srssis.camera import Camera
 
 CAMERA = Camera.look_at((0, 1, 3.7), (0, 1, 0), fov=40).model_dump()  # cornell's view

@@ -198,7 +198,8 @@ def soak(
     import tempfile
 
     from srssis.bench.harness import chromium
-    from srssis.bench.soak import run_soak, serve_process
+    from srssis.bench.harness import serve_process
+    from srssis.bench.soak import run_soak
 
     with tempfile.TemporaryDirectory(prefix="srssis-soak-") as tmp:
         with serve_process(Path(tmp) / "serve.log") as (url, pid), chromium(Path(tmp) / "profile") as context:

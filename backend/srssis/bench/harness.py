@@ -1,12 +1,18 @@
-"""The real parts for measurements: the FastAPI app under uvicorn in a thread, and Debian's
-Chromium driven by Playwright with the flags FACTS.md found to work here."""
+"""The real parts for measurements and tests: the FastAPI app under uvicorn in a thread, `srssis
+serve` in a process of its own, and Debian's Chromium driven by Playwright with the flags FACTS.md
+found to work here."""
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import socket
+import subprocess
+import sys
 import threading
 import time
+import urllib.request
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -61,3 +67,36 @@ def chromium(profile: Path):
             yield context
         finally:
             context.close()
+
+
+@contextmanager
+def serve_process(log_path: Path, *args: str):
+    """`srssis serve` in its own process group on a free port, loopback host candidates; yields
+    (url, pid)."""
+    port = free_port()
+    srssis = str(Path(sys.executable).with_name("srssis"))
+    with open(log_path, "wb") as log:
+        proc = subprocess.Popen([srssis, "serve", "--port", str(port), "--ice-hosts", "127.0.0.1", *args],
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 120
+        while True:
+            try:
+                urllib.request.urlopen(url + "/api/health", timeout=2)
+                break
+            except OSError:
+                if proc.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError(f"server did not start:\n{log_path.read_text()}") from None
+                time.sleep(0.3)
+        yield url, proc.pid
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=30)
+
+
+@contextmanager
+def running_server(log_path: Path, *args: str):
+    """`serve_process`, yielding only its URL."""
+    with serve_process(log_path, *args) as (url, _pid):
+        yield url

@@ -9,18 +9,13 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import subprocess
-import sys
 import time
 import urllib.request
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 from urllib.parse import urlencode
 
-from srssis.bench.harness import free_port
 
 PAGE_QUERY = {"scene": "cornell", "width": 96, "height": 64, "scale": 4, "ui": 0, "auto": 0, "rate": 8, "maxspp": 64}
 FIRST_FRAME_TIMEOUT_S = 30.0
@@ -49,32 +44,6 @@ def session_count(url: str) -> int:
     with urllib.request.urlopen(url + "/api/sessions", timeout=10) as r:
         listed = json.loads(r.read())
     return int(listed["count"]) if isinstance(listed, dict) else len(listed)
-
-
-@contextmanager
-def serve_process(log_path: Path, *args: str):
-    """`srssis serve` in its own process group on a free port, loopback host candidates; yields
-    (url, pid)."""
-    port = free_port()
-    srssis = str(Path(sys.executable).with_name("srssis"))
-    with open(log_path, "wb") as log:
-        proc = subprocess.Popen([srssis, "serve", "--port", str(port), "--ice-hosts", "127.0.0.1", *args],
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 120
-        while True:
-            try:
-                urllib.request.urlopen(url + "/api/health", timeout=2)
-                break
-            except OSError:
-                if proc.poll() is not None or time.monotonic() > deadline:
-                    raise RuntimeError(f"server did not start:\n{log_path.read_text()}") from None
-                time.sleep(0.3)
-        yield url, proc.pid
-    finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=30)
 
 
 def open_page(context, url: str, query: dict | None = None):
