@@ -12,6 +12,7 @@ import pytest
 from srssis.bench.harness import serve_process
 from srssis.bench.soak import run_soak
 
+FD_JITTER = 2
 MAX_GROWTH_MB = 20.0
 
 
@@ -27,4 +28,6 @@ def test_memory_threads_and_fds_come_back_after_a_soak(browser, tmp_path):
     assert result.sessions_left == 0
     assert result.growth_mb <= MAX_GROWTH_MB, result.markdown()
     assert result.after.threads <= result.baseline.threads, result.markdown()
-    assert result.after.fds <= result.baseline.fds, result.markdown()
+    # a socket or two come and go with the HTTP requests of the moment (8 against 7 was seen once);
+    # a leak of one per session would show as 50
+    assert result.after.fds <= result.baseline.fds + FD_JITTER, result.markdown()
