@@ -12,12 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictInt
 
 from srssis import SrssisError, conventions
 from srssis.camera import Camera
+from srssis.render import denoise as denoising
 from srssis.render.sampler import DEFAULT_MAX_DEPTH, MAX_DEPTH_RANGE, check_resolution, progressive_plan
 
 DEFAULT_SPP = 16
@@ -64,6 +65,7 @@ class SampleRequest(BaseModel):
     spp: StrictInt = DEFAULT_SPP
     seed: Annotated[StrictInt, Field(ge=0, le=2**32 - 1)] = 0
     max_depth: Annotated[StrictInt, Field(ge=MAX_DEPTH_RANGE[0], le=MAX_DEPTH_RANGE[1])] = DEFAULT_MAX_DEPTH
+    denoise: Literal[tuple(denoising.methods())] = denoising.settings()["still_default"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,7 @@ class SampleJob:
     spp: int
     seed: int = 0
     max_depth: int = DEFAULT_MAX_DEPTH
+    denoise: str = denoising.OFF  # what cleans the finished sample's irradiance (srssis.render.denoise)
 
     @property
     def cost(self) -> int:
@@ -86,6 +89,7 @@ class SampleJob:
     def check(self, max_cost: int | None = None) -> None:
         """Raises SrssisError where the shared limits (resolution, spp, cost) are exceeded."""
         check_resolution(self.width, self.height, self.spp)
+        denoising.check_method(self.denoise)
         check_cost(self.width, self.height, self.spp, max_cost)
 
 
@@ -100,16 +104,19 @@ class StillRequest(SampleJob):
     @classmethod
     def from_body(cls, body: SampleRequest, scene_path: Path | str) -> "StillRequest":
         return cls(scene=body.scene, scene_path=str(scene_path), camera=body.camera, width=body.width,
-                   height=body.height, spp=body.spp, seed=body.seed, max_depth=body.max_depth)
+                   height=body.height, spp=body.spp, seed=body.seed, max_depth=body.max_depth,
+                   denoise=body.denoise)
 
     def plan(self) -> list[int]:
         """The spp of each pass (as `srssis render` renders it: the same bits)."""
         return progressive_plan(self.width, self.height, self.spp)
 
-    def pass_job(self, spp: int) -> SampleJob:
+    def pass_job(self, spp: int, last: bool = True) -> SampleJob:
         """The job of one pass: the first renders it with this request's seed; each later one
-        refines the sample so far (the sampler seeds it from the pass number)."""
-        return SampleJob(self.scene_path, self.camera, self.width, self.height, spp, self.seed, self.max_depth)
+        refines the sample so far (the sampler seeds it from the pass number). `last`: the pass
+        after which the sample is denoised as the request asks (never the passes before)."""
+        return SampleJob(self.scene_path, self.camera, self.width, self.height, spp, self.seed, self.max_depth,
+                         self.denoise if last else denoising.OFF)
 
 
 __all__ = ["ClientBusy", "DEFAULT_SPP", "RenderCancelled", "RenderTimeout", "SampleJob", "SampleRequest",

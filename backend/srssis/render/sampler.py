@@ -20,6 +20,8 @@ from srssis import conventions
 from srssis.camera import Camera, sensor_dict, update_sensor
 from srssis.scene.gltf import Scene, load_gltf
 from srssis.scene.to_mitsuba import to_mitsuba
+from srssis.render import denoise
+from srssis.render.accumulate import Prior, blend
 from srssis.render.shapes import KERNELS, Shape, shape
 from srssis.render.variant import mitsuba, select_variant
 
@@ -141,6 +143,8 @@ class Sample:
     render_ms: float
     variant: str = field(default_factory=select_variant)
     max_depth: int = DEFAULT_MAX_DEPTH  # the radiance integrator's path length limit
+    prior: Prior | None = None  # an earlier view's accumulated irradiance, reprojected (accumulate.py)
+    denoiser: str = denoise.OFF  # what cleans the irradiance before it is mapped (denoise.py)
 
     @property
     def hit(self) -> np.ndarray:
@@ -155,13 +159,46 @@ class Sample:
     def _estimated(self) -> tuple[np.ndarray, np.ndarray]:
         return self.estimate()
 
+    @cached_property
+    def accumulated(self) -> tuple[np.ndarray, np.ndarray]:
+        """(irradiance, paths per pixel behind it): the estimate blended with the prior, if any."""
+        irradiance, valid = self._estimated
+        return blend(irradiance, valid, self.spp, self.prior)
+
+    @cached_property
+    def _cleaned(self) -> tuple[np.ndarray, float]:
+        irradiance, length = self.accumulated
+        if self.denoiser == denoise.OFF:
+            return irradiance, 0.0
+        return denoise.denoise(irradiance, self.valid, length)
+
     @property
     def irradiance(self) -> np.ndarray:
+        """What is streamed: the estimate, accumulated with the prior and denoised as asked."""
+        return self._cleaned[0]
+
+    @property
+    def raw_irradiance(self) -> np.ndarray:
         return self._estimated[0]
 
     @property
     def valid(self) -> np.ndarray:
         return self._estimated[1]
+
+    @property
+    def denoise_ms(self) -> float:
+        return self._cleaned[1]
+
+    @property
+    def history_spp(self) -> float:
+        """Mean paths per valid pixel behind the streamed irradiance (its own and the prior's)."""
+        length = self.accumulated[1][self.valid]
+        return float(length.mean()) if length.size else 0.0
+
+    def finish(self) -> "Sample":
+        """Computes the streamed irradiance now (in the render job, off the event loop)."""
+        self._cleaned
+        return self
 
 
 class Sampler:

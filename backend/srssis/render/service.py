@@ -33,6 +33,7 @@ from concurrent.futures import Future, InvalidStateError
 from pathlib import Path
 from typing import Callable, Protocol
 
+from srssis.render.accumulate import History, reproject
 from srssis.render.jobs import (ClientBusy, RenderCancelled, RenderTimeout, SampleJob, SampleRequest, ServiceBusy,
                                 StillRequest, limits)
 from srssis.render.sampler import Sample, Sampler
@@ -54,9 +55,11 @@ class Renderer(Protocol):
     """What the service runs on its worker threads: in this process (LocalRenderer) or, later, a
     stand-in for render workers elsewhere. Both methods take and give plain, picklable data."""
 
-    def sample(self, job: SampleJob, previous: Sample | None = None) -> Sample:
-        """A new sample of the job's view in one pass of job.spp paths (seed job.seed); or, given
-        `previous` (a sample of that very view), previous refined by job.spp more paths."""
+    def sample(self, job: SampleJob, previous: Sample | None = None, history: History | None = None) -> Sample:
+        """A new sample of the job's view in one pass of job.spp paths (seed job.seed), with
+        `history` (an earlier view's, srssis.render.accumulate) reprojected into it; or, given
+        `previous` (a sample of that very view), previous refined by job.spp more paths. Its
+        irradiance is finished (accumulated and denoised as job.denoise says) before it returns."""
         ...
 
     def encode(self, sample: Sample, scene: str) -> EncodedFrame:
@@ -89,14 +92,19 @@ class LocalRenderer:
     def cached_scenes(self) -> list[str]:
         return [k[0] for k in self._samplers]
 
-    def sample(self, job: SampleJob, previous: Sample | None = None) -> Sample:
+    def sample(self, job: SampleJob, previous: Sample | None = None, history: History | None = None) -> Sample:
         sampler = self.sampler(job.scene_path)
         if previous is None:
-            return sampler.render(job.camera, job.width, job.height, job.spp, job.seed, max_depth=job.max_depth)
-        if (previous.camera != sample_camera(job.camera, job.width, job.height)
+            sample = sampler.render(job.camera, job.width, job.height, job.spp, job.seed, max_depth=job.max_depth)
+            if history is not None:
+                sample.prior = reproject(history, sample.position, sample.normal, sample.valid)
+        elif (previous.camera != sample_camera(job.camera, job.width, job.height)
                 or (previous.width, previous.height, previous.max_depth) != (job.width, job.height, job.max_depth)):
             raise ValueError("a sample is refined only by a job for its own view (camera, size, max_depth)")
-        return sampler.refine(previous, job.spp)
+        else:
+            sample = sampler.refine(previous, job.spp)  # keeps previous's prior: at rest, the exact progressive average
+        sample.denoiser = job.denoise
+        return sample.finish()
 
     def encode(self, sample: Sample, scene: str) -> EncodedFrame:
         return encode_frame(sample, scene)
@@ -123,7 +131,8 @@ class _Still:
         elif now > self.deadline:
             raise RenderTimeout(f"the still took longer than {self.max_s:g} s and was stopped after {self.passes} of "
                                 f"{len(self.plan)} passes ({sum(self.plan[:self.passes])} of {self.request.spp} spp)")
-        self.sample = renderer.sample(self.request.pass_job(self.plan[self.passes]), previous=self.sample)
+        last = self.passes + 1 == len(self.plan)
+        self.sample = renderer.sample(self.request.pass_job(self.plan[self.passes], last), previous=self.sample)
         self.passes += 1
         if self.passes < len(self.plan):
             return False, None
@@ -199,21 +208,24 @@ class RenderService:
             work = Work(live=False, owner=owner, payload=_Still(request, self.max_render_s, self.clock))
             return self._add(work)
 
-    def submit_sample(self, job: SampleJob, previous: Sample | None = None, owner: str | None = None) -> Future:
-        """Queues a live job (owner: its session, for the round-robin); raises over the limits or when closed."""
+    def submit_sample(self, job: SampleJob, previous: Sample | None = None, owner: str | None = None,
+                      history: History | None = None) -> Future:
+        """Queues a live job (owner: its session, for the round-robin; history: see Renderer.sample);
+        raises over the limits or when closed."""
         job.check(self.max_cost)
         with self._cond:
             if self._closed:
                 raise ServiceBusy("the render service is shutting down")
-            return self._add(Work(live=True, owner=owner, payload=(job, previous)))
+            return self._add(Work(live=True, owner=owner, payload=(job, previous, history)))
 
     async def render(self, request: StillRequest, owner: str | None = None) -> EncodedFrame:
         """A still; a cancelled await (its client gone) stops it at its next pass."""
         return await _awaited(self.submit(request, owner))
 
-    async def sample(self, job: SampleJob, previous: Sample | None = None, owner: str | None = None) -> Sample:
+    async def sample(self, job: SampleJob, previous: Sample | None = None, owner: str | None = None,
+                     history: History | None = None) -> Sample:
         """A live sample frame (or `previous` refined by job.spp), in the scheduler's turn."""
-        return await _awaited(self.submit_sample(job, previous, owner))
+        return await _awaited(self.submit_sample(job, previous, owner, history))
 
     def cancel(self, future_or_work) -> None:
         """Stops a still or live job: now if it waits, at its next pass if it is rendering."""
@@ -247,8 +259,8 @@ class RenderService:
             t0 = self.clock()
             try:
                 if work.live:
-                    job, previous = work.payload
-                    done, result = True, self.renderer.sample(job, previous)
+                    job, previous, history = work.payload
+                    done, result = True, self.renderer.sample(job, previous, history)
                 else:
                     done, result = work.payload.step(self.renderer, work)
             except BaseException as exc:  # the caller hears of it; the worker goes on

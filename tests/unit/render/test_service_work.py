@@ -39,7 +39,7 @@ class FakeRenderer:
         for _ in range(n):
             self.permits.release()
 
-    def sample(self, job: SampleJob, previous=None):
+    def sample(self, job: SampleJob, previous=None, history=None):
         self.started.release()
         if not self.opened:
             assert self.permits.acquire(timeout=30), "the test never let the render go"
@@ -236,7 +236,7 @@ def test_a_busy_session_keeps_most_of_its_frame_rate_beside_five_stills():
     lock = threading.Lock()
 
     class Timed:
-        def sample(self, job, previous=None):
+        def sample(self, job, previous=None, history=None):
             with lock:
                 clock.t += 0.2 if job.scene_path == "still" else 0.01
             spp = job.spp + (previous.spp if previous is not None else 0)

@@ -83,7 +83,7 @@ class FakeService:
     def __init__(self, make_sample, fail: bool = False):
         self.make_sample, self.jobs, self.fail = make_sample, [], fail
 
-    async def sample(self, job, previous=None, owner=None):
+    async def sample(self, job, previous=None, owner=None, history=None):
         self.jobs.append((job, previous))
         if self.fail:
             raise RuntimeError("the renderer fell over")

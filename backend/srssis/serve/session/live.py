@@ -15,6 +15,7 @@ from typing import Callable
 
 import numpy as np
 
+from srssis.render.accumulate import History
 from srssis.render.sampler import spp_within
 from srssis.render.service import SampleJob
 from srssis.serve import protocol
@@ -50,6 +51,7 @@ class LiveSession:
         self.started = time.monotonic()
         self.watchdog = Watchdog()
         self.keyframe_requested = False
+        self.history: History | None = None  # the last sample sent, for the next one to accumulate onto
         self.closed = False
         self._wake = asyncio.Event()
         self._tasks: list[asyncio.Task] = []
@@ -130,6 +132,7 @@ class LiveSession:
                 if self.closed:
                     continue
                 self.scheduler.sent(sample)
+                self.history = History.of(sample) if self.options.accumulate else None
                 packets, text = await loop.run_in_executor(ENCODING, self.video.encode, sample, step.pose,
                                                            self.scheduler.last_render_ms, self.scheduler.converged(sample))
                 self.peer.send(text)  # the metadata first: the frame it describes follows on the track
@@ -150,9 +153,10 @@ class LiveSession:
         pixels = step.width * step.height
         spp = min(step.spp, spp_within(pixels))
         job = SampleJob(scene_path=self.options.scene_path, camera=step.camera, width=step.width, height=step.height,
-                        spp=spp, seed=self.video.seq)
+                        spp=spp, seed=self.video.seq, denoise=self.options.denoise)
         t0 = time.perf_counter()
-        sample = await self.service.sample(job, previous=step.previous, owner=self.id)
+        history = self.history if step.previous is None and self.options.accumulate else None
+        sample = await self.service.sample(job, previous=step.previous, owner=self.id, history=history)
         self.scheduler.measured(1000 * (time.perf_counter() - t0), spp, pixels)
         return sample
 
@@ -178,7 +182,7 @@ class LiveSession:
         for task in self._tasks:
             if task is not asyncio.current_task():
                 task.cancel()
-        self.scheduler.sample = None  # its arrays can go now
+        self.scheduler.sample = self.history = None  # their arrays can go now
         # what it got to, for the rare session that connects and never delivers a frame
         reached = (f"{time.monotonic() - self.started:.1f} s; connection {self.peer.connection_state}, channel "
                    f"{self.peer.channel_state}, pose {'received' if self.scheduler.pose else 'never received'}")

@@ -10,11 +10,13 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from srssis import conventions
+from srssis.render import denoise as denoising
 from srssis.serve.protocol import OPTION_RANGES, PROTOCOL, bounds
 from srssis.serve.session.framing import FRAMERS
 
 _LIMITS = PROTOCOL["limits"]["session"]
 Mode = Literal[tuple(FRAMERS)]  # "srssis" or "pixel": full-resolution tone-mapped radiance, the paper's baseline
+Denoise = Literal[tuple(denoising.methods())]
 Codec = Literal[tuple(conventions.constants()["stream"]["codecs"])]
 
 
@@ -31,6 +33,8 @@ class SessionRequest(BaseModel):
     target_rate: float = Field(4.0, **bounds(OPTION_RANGES["target_rate"]))  # sample frames per second while the camera moves
     max_spp: int = Field(256, **bounds(OPTION_RANGES["max_spp"]))  # a resting view is refined up to this, then the stream goes quiet
     bitrate: int = Field(conventions.constants()["stream"]["bitrate_bps"], **bounds(_LIMITS["bitrate"]))
+    denoise: Denoise = denoising.settings()["session_default"]  # what cleans each sample's irradiance (OIDN or nothing)
+    accumulate: bool = True  # each sample starts from the last one's irradiance, reprojected (srssis.render.accumulate)
 
 
 class SessionOptions(SessionRequest):
