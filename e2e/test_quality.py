@@ -2,7 +2,8 @@
 srssis.bench.references): the shader in headless Chromium, samples through the real H.264 codec, the
 shared display transform."""
 
-from srssis.bench import outer, quality
+from srssis.bench import albedo, outer, quality
+from srssis.bench.rows import ALBEDO_CENTRES, ALBEDO_FOOTPRINT, ALBEDO_MSAA, ALBEDO_ONE_TAP
 from srssis.scene.gltf import load_gltf
 from srssis.bench.metrics import psnr
 from srssis.render.sampler import Sampler
@@ -44,3 +45,21 @@ def test_outer_filter_helps_after_a_1m_lateral_move(page, server):
     off = psnr(quality.redraw(page, outer=False), reference)
     print(f"room, 1 m lateral, x2: outer on {on:.2f} dB, off {off:.2f} dB")
     assert on > off
+
+
+def test_room_albedo_is_the_references_with_the_footprint_taps(page, server):
+    """The texture-filtering table's producer on the textured room: the client's albedo with its
+    footprint taps against the reference's box-filtered albedo, far above one lookup per pixel."""
+    view = _view("room", 160)
+    sampler = Sampler(view.path)
+    quality.open_view(page, server, view)
+    rows = albedo.measure(page, view, sampler, spp=512)
+    by = {(r["method"], r["readout"]): r for r in rows}
+    print("room albedo, 160²: " + ", ".join(f"{m} {o}: {r['psnr']:.2f} dB" for (m, o), r in by.items())
+          + f"; ceiling {rows[0]['ceiling']:.2f} dB")
+    taps, one = by[ALBEDO_FOOTPRINT, ALBEDO_MSAA], by[ALBEDO_ONE_TAP, ALBEDO_MSAA]
+    assert taps["psnr"] >= 33.0 and taps["psnr"] >= one["psnr"] + 6.0
+    assert by[ALBEDO_FOOTPRINT, ALBEDO_CENTRES]["psnr"] >= by[ALBEDO_ONE_TAP, ALBEDO_CENTRES]["psnr"] + 3.0
+    assert all(r["mean_difference"] < 0.01 for r in rows)  # no colour-space or UV slip
+    assert taps["ceiling"] >= taps["psnr"] + 6.0
+    assert page.evaluate("() => window.srssis.options.texture_taps") > 1  # the client's default is back

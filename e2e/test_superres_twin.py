@@ -4,13 +4,15 @@ real Mitsuba samples from two cameras, and a present camera that moved past both
 import numpy as np
 import pytest
 
+from srssis.bench.albedo import client_materials, surface_inputs
 from srssis.bench.client import open_client, read_buffer, read_pixels, read_sample_buffers, sample_message
 from srssis.stream import codec
 from srssis.camera import Camera
-from srssis.stream.display import to_display
+from srssis.stream.display import srgb8, to_display
 from srssis.scene.gltf import load_gltf
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
+from srssis.twin.footprint import surface_buffers
 from srssis.twin.superres import INNER, OUTER, Params, SampleFrame, ViewBuffers, blend_samples
 
 W, H, SCALE = 160, 120, 2
@@ -48,6 +50,15 @@ def loaded(browser, server, inputs):
     page.close()
 
 
+def _twin_surface(page, params: Params):
+    """Albedo and emission as the twin integrates them over each pixel, from the forward pass's
+    uv, uv derivatives and material index, and the scene's own textures."""
+    uv, derivatives, covered = surface_inputs(page)
+    materials = client_materials(page, registry.builtin_path(SCENE))
+    return surface_buffers(uv, derivatives, covered, materials, params.texture_taps, params.texture_texels_per_tap,
+                           params.texture_lod_bias)
+
+
 def _frame(page, which):
     irr, gbuf, meta = read_sample_buffers(page, which)
     return SampleFrame(camera=Camera(**meta["camera"]), irradiance=irr[..., :3].astype(np.float64), gbuffer=gbuf,
@@ -70,10 +81,11 @@ def test_shader_matches_numpy_twin(loaded, outer, interpolate):
     options = page.evaluate("(o) => window.srssis.setOptions(o)", {"outer": outer, "interpolate": interpolate, "alpha": alpha, "view": "final"})
     page.evaluate("() => window.srssis.renderFrame()")
     shader = read_pixels(page)[..., :3]
-    position, normal, albedo, emissive = (read_buffer(page, n) for n in ("position", "normal", "albedo", "emissive"))
-    view = ViewBuffers(position=position[..., :3], normal=normal[..., :3], albedo=albedo[..., :3],
-                       emissive=emissive[..., :3], covered=position[..., 3] > 0.5)
+    position, normal = (read_buffer(page, n) for n in ("position", "normal"))
     params = Params.from_dict(options)
+    albedo, emissive = _twin_surface(page, params)
+    view = ViewBuffers(position=position[..., :3], normal=normal[..., :3], albedo=albedo, emissive=emissive,
+                       covered=position[..., 3] > 0.5)
     colour, _, cls = blend_samples(view, _frame(page, "older"), _frame(page, "newer"), SCALE, params, alpha=alpha)
     twin = np.flipud(to_display(colour))  # to the image convention of readPixels
     diff = np.abs(twin.astype(int) - shader.astype(int)).max(-1)
@@ -85,9 +97,26 @@ def test_shader_matches_numpy_twin(loaded, outer, interpolate):
     assert (cls == INNER).mean() > 0.4
 
 
-def test_albedo_and_filter_views(loaded):
-    from srssis.stream.display import srgb8
+@pytest.mark.parametrize("taps", [None, 2, 4])
+def test_albedo_footprint_taps_match_the_twin(loaded, taps):
+    """The albedo's footprint taps (web/shaders/footprint.glsl) against srssis.twin.footprint: the
+    same tap grid, mip levels and trilinear lookups on the textures' mip chains, to 1/255 in sRGB."""
+    page = loaded
+    defaults = page.evaluate("() => window.srssis.setOptions({})")
+    options = page.evaluate("(o) => window.srssis.setOptions(o)", {"texture_taps": taps or defaults["texture_taps"]})
+    try:
+        albedo, emissive = _twin_surface(page, Params.from_dict(options))
+        shader_albedo, shader_emissive = (read_buffer(page, n)[..., :3] for n in ("albedo", "emissive"))
+        covered = read_buffer(page, "position")[..., 3] > 0.5
+    finally:
+        page.evaluate("(n) => window.srssis.setOptions({texture_taps: n})", defaults["texture_taps"])
+    diff = np.abs(srgb8(albedo).astype(int) - srgb8(shader_albedo).astype(int)).max(-1)[covered]
+    print(f"taps {options['texture_taps']}: {(diff == 0).mean():.5f} exact, {(diff <= 1).mean():.5f} within 1/255, max {diff.max()}")
+    assert (diff <= 1).mean() >= 0.999 and diff.max() <= 2
+    np.testing.assert_allclose(emissive[covered], shader_emissive[covered], atol=2e-3)
 
+
+def test_albedo_and_filter_views(loaded):
     page = loaded
     page.evaluate("() => window.srssis.setOptions({view: 'albedo', outer: true})")
     page.evaluate("() => window.srssis.renderFrame()")

@@ -97,16 +97,19 @@ def bench(
     sample_spp: Optional[int] = typer.Option(None, min=1, max=65536, help="spp of every sample (default 256, 64 with --quick)."),
     outer_scene: list[str] = typer.Option([], help="Scenes for the outer-filter table (default: all)."),
     direct: bool = typer.Option(True, help="Also judge the direct irradiance estimate."),
+    table: list[str] = typer.Option([], help="Table to measure (repeat): quality, albedo, outer, streams (Tables 4, 5), client, latency; default: all."),
     out: Path = typer.Option(Path("bench-out"), help="Where report.md, results.json, plots and grids go."),
 ) -> None:
     """The paper's Tables 1–5 and latency, every method beside its baselines, on one machine."""
-    from srssis.bench.run import Settings, run
+    from srssis.bench.run import TABLES, Settings, run
 
     for name in scene:
         registry.resolve(name)
+    if set(table) - set(TABLES):
+        raise SrssisError(f"--table: {', '.join(sorted(set(table) - set(TABLES)))} is not one of {', '.join(TABLES)}")
     given = {k: v for k, v in {"width": width, "height": height, "sample_spp": sample_spp}.items() if v is not None}
     common = dict(poses_file=poses, pose_names=list(pose), scales=_scales(scales), direct=direct,
-                  outer_scenes=list(outer_scene) or None, **given)
+                  outer_scenes=list(outer_scene) or None, tables=list(table) or None, **given)
     settings = Settings.quick_defaults(list(scene), out, **common) if quick else Settings(scenes=list(scene), out=out, **common)
     results = run(settings, err)
     err.print(f"wrote {out}/report.md ({len(results['quality'])} quality rows, {results['settings']['seconds']:.0f} s)")

@@ -142,6 +142,7 @@ def test_camera_file_with_named_pose(tmp_path):
         (["--scales", "2,x"], "--scales"),
         (["--scales", "0.5"], "--scales"),
         (["--width", 5], "width"),
+        (["--table", "albedo", "--table", "nope"], "--table"),
     ],
 )
 def test_bench_refuses_bad_arguments_before_it_starts(tmp_path, args, needle):

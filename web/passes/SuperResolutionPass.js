@@ -6,7 +6,8 @@ import { shaderSource } from '../shaders.js';
 import { readTargetFloats } from '../readback.js';
 import { floatTarget } from './targets.js';
 
-export const OUTPUT = { colour: 0, position: 1, normal: 2, albedo: 3, emissive: 4, irradiance: 5, filter: 6 };
+// uv: (u, v, material index, 1); uv_derivatives: (dFdx(uv), dFdy(uv)), for the twin of the albedo's taps
+export const OUTPUT = { colour: 0, position: 1, normal: 2, albedo: 3, emissive: 4, irradiance: 5, filter: 6, uv: 7, uv_derivatives: 8 };
 
 const PARAM_UNIFORMS = {
   sigma: 'sigma',
@@ -19,6 +20,9 @@ const PARAM_UNIFORMS = {
   outer_weight: 'outerWeight',
   interpolate: 'interpolate',
   no_weight_epsilon: 'noWeightEpsilon',
+  texture_taps: 'textureTaps',
+  texture_texels_per_tap: 'textureTexelsPerTap',
+  texture_lod_bias: 'textureLodBias',
 };
 
 function sampleUniforms() {
@@ -62,6 +66,7 @@ export class SuperResolutionPass {
         side: source.side,
         uniforms: {
           ...this.uniforms,
+          materialIndex: { value: this.materials.size }, // its place in this.materials (OUTPUT.uv)
           baseColor: { value: (source.color || new THREE.Color(1, 1, 1)).clone() },
           hasMap: { value: !!source.map },
           map: { value: source.map || null },

@@ -1,11 +1,13 @@
 // Super-resolution forward pass (paper sec. 3.3-3.5, Alg. 1 with line 10 fixed, eq. 5-8, 11-12).
 // Per fragment: reproject into the two latest samples, joint bilateral filter of their irradiance
-// (inner 3x3 window + self-adaptive outer ring), interpolate, colour = emissive + albedo * I.
-// NumPy twin: backend/srssis/twin/superres.py (filter_sample, blend_samples).
+// (inner 3x3 window + self-adaptive outer ring), interpolate, colour = emissive + albedo * I, with
+// albedo and emissive integrated over the pixel's footprint (footprint.glsl).
+// NumPy twin: backend/srssis/twin/superres.py (filter_sample, blend_samples), twin/footprint.py.
 precision highp float;
 precision highp sampler2D;
 
 #include "common.glsl"
+#include "footprint.glsl"
 
 in vec3 vWorldPosition;
 in vec3 vWorldNormal;
@@ -48,8 +50,10 @@ uniform bool interpolate;
 uniform float alpha;
 uniform float noWeightEpsilon;
 
-// 0 colour, 1 world position, 2 normal, 3 albedo, 4 emissive, 5 irradiance, 6 filter class
+// 0 colour, 1 world position, 2 normal, 3 albedo, 4 emissive, 5 irradiance, 6 filter class,
+// 7 (uv, material index, 1), 8 (dFdx(uv), dFdy(uv)): what the albedo's footprint taps start from
 uniform int outputMode;
+uniform int materialIndex;
 
 layout(location = 0) out vec4 outColor;
 
@@ -138,9 +142,10 @@ vec3 classColour(int cls) {
 }
 
 void main() {
+  vec2 uvDx = dFdx(vUv), uvDy = dFdy(vUv); // in uniform control flow, before any branch
   vec3 n = normalize(vWorldNormal) * (gl_FrontFacing ? 1.0 : -1.0);
-  vec3 albedo = baseColor * (hasMap ? texture(map, vUv).rgb : vec3(1.0));
-  vec3 emissive = emissiveColor * (hasEmissiveMap ? texture(emissiveMap, vUv).rgb : vec3(1.0));
+  vec3 albedo = baseColor * (hasMap ? footprintMean(map, vUv, uvDx, uvDy) : vec3(1.0));
+  vec3 emissive = emissiveColor * (hasEmissiveMap ? footprintMean(emissiveMap, vUv, uvDx, uvDy) : vec3(1.0));
 
   vec3 i0 = vec3(0.0), i1 = vec3(0.0);
   int c0 = hasSample0 ? filterSample(irradiance0, gbuffer0, sampleViewProjection0, sampleView0, samplePosition0, vWorldPosition, n, i0) : FILTER_NONE;
@@ -148,6 +153,7 @@ void main() {
   float a = (interpolate && hasSample0) ? clamp(alpha, 0.0, 1.0) : 1.0;
   vec3 irr = c1 != FILTER_NONE ? (c0 != FILTER_NONE ? mix(i0, i1, a) : i1) : (c0 != FILTER_NONE ? i0 : meanIrradiance);
 
+  // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not
   vec3 colour = emissive + albedo * irr;
   vec3 outValue = colour;
   if (outputMode == 1) outValue = vWorldPosition;
@@ -156,5 +162,5 @@ void main() {
   else if (outputMode == 4) outValue = emissive;
   else if (outputMode == 5) outValue = irr;
   else if (outputMode == 6) outValue = classColour(c1);
-  outColor = vec4(outValue, 1.0);
+  outColor = outputMode == 7 ? vec4(vUv, float(materialIndex), 1.0) : (outputMode == 8 ? vec4(uvDx, uvDy) : vec4(outValue, 1.0));
 }

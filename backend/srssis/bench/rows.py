@@ -14,6 +14,9 @@ IRRADIANCE_STREAM = "srssis irradiance"
 NATIVE_STREAM = "pixel streaming (native radiance)"
 SERVER_SAMPLE = "srssis sample"
 SERVER_NATIVE = "native radiance"
+# the texture-filtering table's methods and readouts (srssis.bench.albedo)
+ALBEDO_FOOTPRINT, ALBEDO_ONE_TAP = "footprint taps", "one tap"
+ALBEDO_CENTRES, ALBEDO_MSAA = "pixel centres (readBuffer)", "MSAA 4× (final image)"
 
 
 class QualityRow(TypedDict):
@@ -132,6 +135,23 @@ class LatencyRow(TypedDict):
     session_replaced: bool
 
 
+class AlbedoRow(TypedDict):
+    """Texture filtering: the client's albedo against the reference's pixel-integrated albedo
+    (srssis.bench.albedo), one texture scheme and one readout of one view."""
+
+    scene: str
+    pose: str
+    width: int
+    height: int
+    method: str  # ALBEDO_FOOTPRINT or ALBEDO_ONE_TAP
+    readout: str  # ALBEDO_CENTRES or ALBEDO_MSAA
+    psnr: float  # 8-bit sRGB
+    ssim: float
+    mean_difference: float  # largest channel difference of the image means (a colour-space or UV slip shows here)
+    ceiling: float  # the reference albedo's own noise ceiling, dB
+    ref_spp: int
+
+
 class ImageRow(TypedDict):
     """An image grid the report links to, its path relative to the output folder."""
 
@@ -161,6 +181,7 @@ class Results(TypedDict, total=False):
     server: list[ServerRow]
     client: list[ClientRow]
     latency: list[LatencyRow]
+    albedo: list[AlbedoRow]
     images: list[ImageRow]
     errors: list[ErrorRow]
     notes: list[str]

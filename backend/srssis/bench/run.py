@@ -26,7 +26,7 @@ from srssis.scene.gltf import load_gltf
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
 from srssis.scene.poses import load_poses
-from srssis.bench import client_cost, latency, outer, quality, report, stream_cost
+from srssis.bench import albedo, client_cost, latency, outer, quality, report, stream_cost
 from srssis.bench.harness import chromium, serving
 from srssis.bench.path import bench_path
 from srssis.bench.rows import BandwidthRow, ErrorRow, ImageRow, ReferenceRow, Results, ServerRow
@@ -47,9 +47,16 @@ NOTES = [
     "Resolution 1.0 (ffx_fsr1.h, MIT licence, © Advanced Micro Devices, Inc.): srssis.bench.upscale.",
     "native pixel streaming renders every display pixel at the samples' spp: it costs the server the Table 5 native "
     "frame time and the network the Table 4 native bandwidth.",
+    "Texture filtering: the client's albedo (footprint taps, and one hardware lookup per pixel) against the reference's "
+    "box-filtered albedo AOV at the same size (srssis.bench.albedo); it shows how much of Table 1's error is texture "
+    "filtering rather than super-resolution.",
     "Client cost is measured on SwiftShader, which runs shaders on the CPU: per-pixel shading cost dominates there, "
     "unlike on a GPU, so its ratios say little about a real thin client's GPU.",
 ]
+
+
+# what `tables` may name; None measures them all
+TABLES = ("quality", "albedo", "outer", "streams", "client", "latency")
 
 
 @dataclass
@@ -77,11 +84,13 @@ class Settings:
     client_rounds: int = 3
     latency_scale: float = 4.0
     latency_poses: int = 8
+    albedo_spp: int = albedo.ALBEDO_SPP
+    tables: list[str] | None = None  # of TABLES (streams: Tables 4 and 5); None: every one
 
     @classmethod
     def quick_defaults(cls, scenes: list[str], out: Path, **overrides) -> "Settings":
         base = dict(quick=True, width=96, height=96, sample_spp=64, ref_spp=256, ref_spp_max=2048, path_seconds=1.0,
-                    client_frames=8, client_rounds=2, latency_poses=4)
+                    client_frames=8, client_rounds=2, latency_poses=4, albedo_spp=256)
         return cls(scenes=scenes, out=out, **{**base, **overrides})
 
 
@@ -160,13 +169,20 @@ class Steps:
 
 
 def _step_count(scenes: list[BenchScene], settings: Settings) -> int:
-    per_view = len(settings.scales) + 2  # each magnification, native, the judging
+    # per view: each magnification, native, the judging; the albedo
+    per_view = (len(settings.scales) + 2) * _wants(settings, "quality") + _wants(settings, "albedo")
+    per_scene = sum(_wants(settings, t) for t in ("streams", "client", "latency"))
     outer_count = sum(len(outer.MOVES) for s in scenes if _wants_outer(s, settings))
-    return sum(len(s.poses) * per_view + 3 for s in scenes) + outer_count
+    return sum(len(s.poses) * per_view + per_scene for s in scenes) + outer_count
+
+
+def _wants(settings: Settings, table: str) -> bool:
+    return settings.tables is None or table in settings.tables
 
 
 def _wants_outer(scene: BenchScene, settings: Settings) -> bool:
-    return settings.outer_scenes is None or scene.arg in settings.outer_scenes or scene.name in settings.outer_scenes
+    return _wants(settings, "outer") and (settings.outer_scenes is None or scene.arg in settings.outer_scenes
+                                          or scene.name in settings.outer_scenes)
 
 
 def _grid_path(out: Path, *parts) -> Path:
@@ -203,6 +219,15 @@ def _quality(page, server, sampler, scene: BenchScene, settings: Settings, resul
             known = {m: flips[(case.scale, m)] for m in case.images} | {m: flips[(native.scale, m)] for m in native.images}
             report.image_grid(shown, ref, path, f"{scene.name} ({pose}), ×{case.scale:g}", known)
             results["images"].append(ImageRow(scene=scene.name, pose=pose, scale=case.scale, path=str(path.relative_to(settings.out))))
+        steps.done()
+
+
+def _albedo(page, server, sampler, scene: BenchScene, settings: Settings, results: Results, steps: Steps) -> None:
+    for pose in scene.poses:
+        steps.doing(f"{scene.name} {pose}: albedo against the reference's")
+        view = scene.view(pose, settings.width, settings.height)
+        quality.open_view(page, server, view)
+        results["albedo"] += albedo.measure(page, view, sampler, settings.albedo_spp)
         steps.done()
 
 
@@ -244,24 +269,32 @@ def _scene(context, server, scene: BenchScene, settings: Settings, results: Resu
     # a fresh tab per scene: a long-lived one piles up WebGL contexts and media players
     page = context.new_page()
     try:
-        _attempt(results, "quality", scene, lambda: _quality(page, server, sampler, scene, settings, results, steps))
+        if _wants(settings, "quality"):
+            _attempt(results, "quality", scene, lambda: _quality(page, server, sampler, scene, settings, results, steps))
+        if _wants(settings, "albedo"):
+            _attempt(results, "albedo", scene, lambda: _albedo(page, server, sampler, scene, settings, results, steps))
         if _wants_outer(scene, settings):
             _attempt(results, "outer filter", scene, lambda: _outer(page, server, sampler, scene, settings, results, steps))
-        steps.doing(f"{scene.name}: bandwidth and server cost over the camera path")
         cameras = bench_path(scene.data, scene.poses, settings.fps, settings.path_seconds)
-        _attempt(results, "bandwidth and server cost", scene, lambda: _streams(sampler, scene, cameras, settings, results))
-        steps.done(f"{scene.name}: client cost")
-        camera = scene.poses[next(iter(scene.poses))].with_aspect(settings.width / settings.height)
-        _attempt(results, "client cost", scene, lambda: results["client"].extend(client_cost.measure(
-            page, server, scene.name, settings.width, settings.height, settings.client_frames, settings.client_rounds,
-            camera=camera.model_dump())))
-        steps.done(f"{scene.name}: latency over WebRTC")
-        picks = cameras[:: max(1, len(cameras) // settings.latency_poses)][: settings.latency_poses]
-        page.close()
-        page = context.new_page()
-        _attempt(results, "latency", scene, lambda: results["latency"].append(latency.measure(
-            page, server, scene.name, settings.width, settings.height, settings.latency_scale, picks)))
-        steps.done()
+        if _wants(settings, "streams"):
+            steps.doing(f"{scene.name}: bandwidth and server cost over the camera path")
+            _attempt(results, "bandwidth and server cost", scene, lambda: _streams(sampler, scene, cameras, settings, results))
+            steps.done()
+        if _wants(settings, "client"):
+            steps.doing(f"{scene.name}: client cost")
+            camera = scene.poses[next(iter(scene.poses))].with_aspect(settings.width / settings.height)
+            _attempt(results, "client cost", scene, lambda: results["client"].extend(client_cost.measure(
+                page, server, scene.name, settings.width, settings.height, settings.client_frames, settings.client_rounds,
+                camera=camera.model_dump())))
+            steps.done()
+        if _wants(settings, "latency"):
+            steps.doing(f"{scene.name}: latency over WebRTC")
+            picks = cameras[:: max(1, len(cameras) // settings.latency_poses)][: settings.latency_poses]
+            page.close()
+            page = context.new_page()
+            _attempt(results, "latency", scene, lambda: results["latency"].append(latency.measure(
+                page, server, scene.name, settings.width, settings.height, settings.latency_scale, picks)))
+            steps.done()
     finally:
         page.close()
         del sampler
@@ -277,10 +310,13 @@ def _browser():
 def run(settings: Settings, console: Console | None = None) -> Results:
     """Measure everything the settings ask for; write the report; return the results."""
     console = console or Console(stderr=True)
+    unknown = sorted(set(settings.tables or []) - set(TABLES))
+    if unknown:
+        raise SrssisError(f"unknown table {', '.join(unknown)} (tables: {', '.join(TABLES)})")
     scenes = [bench_scene(arg, settings) for arg in settings.scenes]
     settings.out.mkdir(parents=True, exist_ok=True)
     results = Results(settings={k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()},
-                      quality=[], references=[], outer=[], bandwidth=[], server=[], client=[], latency=[], images=[],
+                      quality=[], references=[], albedo=[], outer=[], bandwidth=[], server=[], client=[], latency=[], images=[],
                       errors=[], notes=list(NOTES))
     t0 = time.monotonic()
     columns = (TextColumn("[bold]bench[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("{task.description}"))

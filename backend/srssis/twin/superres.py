@@ -34,6 +34,10 @@ class Params:
     outer_weight: float = field(default_factory=lambda: _defaults()["outer_weight"])
     interpolate: bool = field(default_factory=lambda: _defaults()["interpolate"])
     no_weight_epsilon: float = field(default_factory=lambda: _defaults()["no_weight_epsilon"])
+    # the albedo's footprint taps (srssis.twin.footprint)
+    texture_taps: int = field(default_factory=lambda: _defaults()["texture_taps"])
+    texture_texels_per_tap: float = field(default_factory=lambda: _defaults()["texture_texels_per_tap"])
+    texture_lod_bias: float = field(default_factory=lambda: _defaults()["texture_lod_bias"])
 
     @classmethod
     def from_dict(cls, d: dict) -> "Params":
@@ -61,7 +65,7 @@ class ViewBuffers:
 
     position: np.ndarray  # (H, W, 3) world
     normal: np.ndarray  # (H, W, 3) world, unit, facing the viewer
-    albedo: np.ndarray  # (H, W, 3) linear base colour × texture
+    albedo: np.ndarray  # (H, W, 3) linear base colour × texture over the pixel (srssis.twin.footprint)
     emissive: np.ndarray  # (H, W, 3) linear
     covered: np.ndarray  # (H, W) bool: geometry under the pixel centre
 

@@ -148,6 +148,21 @@ def test_other_tables(tmp_path, results):
     assert "- synthetic results for the report's test" in report
 
 
+def test_albedo_table_sets_the_footprint_taps_beside_one_tap(tmp_path, results):
+    assert NOT_MEASURED in section_text(write_report(results, tmp_path).read_text(), "Texture filtering")
+    row = {"scene": "room", "pose": "default", "width": 64, "height": 48, "ssim": 0.9, "mean_difference": 0.001,
+           "ceiling": 50.0, "ref_spp": 4096}
+    results["albedo"] = [{**row, "method": method, "readout": readout, "psnr": value}
+                         for method, readout, value in [("footprint taps", "pixel centres (readBuffer)", 31.234),
+                                                        ("one tap", "pixel centres (readBuffer)", 25.1),
+                                                        ("footprint taps", "MSAA 4× (final image)", 37.5)]]
+    rows = table_rows(write_report(results, tmp_path).read_text(), "## Texture filtering")
+    assert rows[0][:6] == ["Scene", "Pose", "Readout", "footprint taps", "one tap", "Δ"]
+    assert rows[1][:6] == ["room", "default", "pixel centres (readBuffer)", "31.23", "25.10", "+6.13"]
+    assert rows[2][:6] == ["room", "default", "MSAA 4× (final image)", "37.50", "—", "—"]
+    assert rows[1][8:] == ["50.00", "4096"]
+
+
 def test_missing_sections_say_not_measured(tmp_path, results):
     report = write_report(results, tmp_path).read_text()
     for title in ("Table 3", "Table 5", "Latency"):

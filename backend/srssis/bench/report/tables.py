@@ -12,8 +12,8 @@ from typing import Any
 from srssis.bench.report.markdown import (MISSING, Row, Section, captioned_table, fmt, fmt_percent, fmt_resolution,
                                           fmt_scale, fmt_signed, group_by, is_missing, key_value_table, section, unique)
 from srssis.bench.report.quality_table import QUALITY
-from srssis.bench.rows import (IRRADIANCE_STREAM, NATIVE_STREAM, SERVER_NATIVE, SERVER_SAMPLE, BandwidthRow, ClientRow,
-                               ImageRow, LatencyRow, OuterRow, ServerRow)
+from srssis.bench.rows import (ALBEDO_FOOTPRINT, ALBEDO_ONE_TAP, IRRADIANCE_STREAM, NATIVE_STREAM, SERVER_NATIVE,
+                               SERVER_SAMPLE, AlbedoRow, BandwidthRow, ClientRow, ImageRow, LatencyRow, OuterRow, ServerRow)
 
 
 def header_block(results: Mapping) -> str:
@@ -24,6 +24,26 @@ def header_block(results: Mapping) -> str:
     lines += [key_value_table("Settings", settings), key_value_table("Machine", results.get("machine")),
               key_value_table("Versions", results.get("versions"))]
     return "\n\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# texture filtering: the client's albedo against the reference's
+
+
+def albedo_parts(rows: list[AlbedoRow], results: Mapping) -> list[str]:
+    header = ["Scene", "Pose", "Readout", "footprint taps", "one tap", "Δ", "SSIM taps", "SSIM one tap", "ceiling", "ref spp"]
+    body = []
+    for (scene, pose, readout), g in group_by(rows, ("scene", "pose", "readout")).items():
+        taps = next((r for r in g if r.get("method") == ALBEDO_FOOTPRINT), {})
+        one = next((r for r in g if r.get("method") == ALBEDO_ONE_TAP), {})
+        delta = math.nan if is_missing(taps.get("psnr")) or is_missing(one.get("psnr")) else taps["psnr"] - one["psnr"]
+        body.append([scene, pose, readout, fmt(taps.get("psnr"), 2), fmt(one.get("psnr"), 2), fmt_signed(delta, 2),
+                     fmt(taps.get("ssim"), 3), fmt(one.get("ssim"), 3), fmt(taps.get("ceiling", one.get("ceiling")), 2),
+                     fmt(taps.get("ref_spp", one.get("ref_spp")))])
+    return captioned_table("PSNR (dB, 8-bit sRGB) of the client's albedo against the reference's, which the box filter "
+                           "integrates over each pixel (Mitsuba's albedo AOV, two seeds): with the footprint taps (the "
+                           "client's default) and with one hardware lookup per pixel (texture_taps 1); at pixel centres "
+                           "(readBuffer) and as the final image shows it (4× MSAA resolved).", header, body, labels=3)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -170,6 +190,7 @@ def notes_section(results: Mapping) -> str:
 
 SECTIONS = [
     QUALITY,
+    Section("Texture filtering — the client's albedo against the reference's", "albedo", albedo_parts),
     Section("Table 2 — outer filter", "outer", outer_parts),
     Section("Table 3 — client cost", "client", client_parts),
     Section("Table 4 — network bandwidth", "bandwidth", bandwidth_parts),
