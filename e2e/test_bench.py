@@ -11,11 +11,15 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from srssis.bench import quality
+from srssis.bench import flicker, live, quality
+from srssis.bench.rows import (IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, SERVER_ACCUMULATE,
+                               SERVER_DENOISE, SERVER_NATIVE, SERVER_PROBE_DENOISE, SERVER_SAMPLE)
 
 from srssis.paths import ROOT
 SCALES = (2.0, 3.0, 4.0, 6.0)
-MAGNIFIED = (quality.SRSSIS, quality.NO_MSAA, quality.DIRECT, quality.BILINEAR, quality.BICUBIC, quality.EASU)
+MAGNIFIED = (quality.SRSSIS, quality.NO_MSAA, quality.DENOISED, quality.DIRECT, quality.BILINEAR, quality.BICUBIC, quality.EASU)
+LIVE = (quality.SRSSIS, quality.DENOISED, quality.ACCUMULATED, quality.NATIVE_EQUAL_TIME)
+LIVE_SPP = 16
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +74,66 @@ def test_streams_and_server_cost_shrink_with_magnification(bench, scene):
     off = [_rows(results, "bandwidth", scene=scene, scale=s, interpolation=False)[0]["bytes_per_s"] for s in SCALES]
     on = [_rows(results, "bandwidth", scene=scene, scale=s, interpolation=True)[0]["bytes_per_s"] for s in SCALES]
     assert off[-1] < off[0] < native and all(b < a for a, b in zip(off, on))
-    ms = {r["scale"]: r["ms_per_frame"] for r in _rows(results, "server", scene=scene)}
+    ms = {r["scale"]: r["ms_per_frame"] for r in _rows(results, "server", scene=scene) if r["method"] in (SERVER_SAMPLE, SERVER_NATIVE)}
     assert ms[6.0] < ms[1]
+
+
+@pytest.mark.parametrize("scene,pose", [("cornell", "default"), ("courtyard", "entrance")])
+def test_table1_at_the_live_spp_has_every_method_at_every_magnification(bench, scene, pose):
+    _, results = bench
+    (ref,) = _rows(results, "references", scene=scene)
+    for scale in SCALES:
+        side = math.ceil(96 / scale)
+        for method in LIVE:
+            (row,) = _rows(results, "live_quality", scene=scene, pose=pose, scale=scale, method=method)
+            assert 5 < row["psnr"] < 60 and 0 < row["ssim"] <= 1 and 0 <= row["flip"] <= 1, row
+            assert row["sample_spp"] == LIVE_SPP and row["ref_spp"] == ref["spp"] and row["render_ms"] > 0, row
+        (equal,) = _rows(results, "live_quality", scene=scene, scale=scale, method=quality.NATIVE_EQUAL_TIME)
+        assert equal["spp"] == live.equal_time_spp(side * side, 96 * 96, LIVE_SPP) and equal["sample_pixels"] == 96 * 96
+        (denoised,) = _rows(results, "live_quality", scene=scene, scale=scale, method=quality.DENOISED)
+        assert denoised["denoise_ms"] > 0
+    for method in (quality.NATIVE, quality.NATIVE_DENOISED):
+        (row,) = _rows(results, "live_quality", scene=scene, pose=pose, method=method)
+        assert row["scale"] == 1 and 5 < row["psnr"] < 60 and row["sample_pixels"] == 96 * 96
+
+
+def test_denoising_beats_raw_at_the_live_spp_on_cornell(bench):
+    _, results = bench
+    for scale in SCALES:
+        by = {r["method"]: r["psnr"] for r in _rows(results, "live_quality", scene="cornell", scale=scale)}
+        assert by[quality.DENOISED] > by[quality.SRSSIS], (scale, by)
+        assert by[quality.ACCUMULATED] > by[quality.SRSSIS], (scale, by)
+    native = {r["method"]: r["psnr"] for r in _rows(results, "live_quality", scene="cornell", scale=1.0)}
+    assert native[quality.NATIVE_DENOISED] > native[quality.NATIVE]
+
+
+@pytest.mark.parametrize("scene", ["cornell", "courtyard"])
+def test_flicker_at_rest_falls_with_denoising_and_accumulation(bench, scene):
+    _, results = bench
+    for scale in SCALES:
+        by = {r["method"]: r for r in _rows(results, "flicker", scene=scene, scale=scale)}
+        assert set(by) == {quality.SRSSIS, quality.DENOISED, quality.ACCUMULATED}
+        for r in by.values():
+            assert r["frames"] == 4 and r["spp"] == LIVE_SPP and r["measured_on"] == flicker.MEASURED_ON
+            assert 0 < r["change"] < 0.5 and 0 < r["reference_change"] and r["ratio"] == pytest.approx(r["change"] / r["reference_change"])
+        assert by[quality.ACCUMULATED]["change"] < by[quality.SRSSIS]["change"], (scale, by)
+
+
+@pytest.mark.parametrize("scene", ["cornell", "courtyard"])
+def test_streams_and_server_cost_of_every_live_variant(bench, scene):
+    _, results = bench
+    for method in (IRRADIANCE_STREAM, IRRADIANCE_DENOISED, IRRADIANCE_ACCUMULATED):
+        for scale in SCALES:
+            for interp in (False, True):
+                (r,) = _rows(results, "bandwidth", scene=scene, method=method, scale=scale, interpolation=interp)
+                assert r["spp"] == LIVE_SPP and r["bytes_per_s"] > 0 and r["capped_bytes_per_s"] > 0, r
+                assert isinstance(r["clipped"], bool)
+    for step in (SERVER_DENOISE, SERVER_ACCUMULATE):
+        for scale in SCALES:
+            (r,) = _rows(results, "server", scene=scene, method=step, scale=scale)
+            assert r["ms_per_frame"] > 0 and r["ratio_to_sample"] > 0
+    (probe,) = _rows(results, "server", scene=scene, method=SERVER_PROBE_DENOISE)
+    assert (probe["width"], probe["height"]) == (150, 150) and probe["ratio_to_sample"] > 0
 
 
 def test_outer_filter_table_covers_every_move_and_config(bench):
@@ -98,7 +160,8 @@ def test_client_cost_and_latency_are_measured(bench, scene):
 def test_report_with_plots_and_grids(bench):
     out, results = bench
     report = (out / "report.md").read_text()
-    for title in ("Table 1", "Table 2", "Table 3", "Table 4", "Table 5", "Latency"):
+    for title in ("Table 1", "Table 2", "Table 3", "Table 4", "Table 5", "Latency", "Table 1 at the live spp", "Flicker at rest",
+                  "Tables 4 and 5 per live variant"):
         assert title in report
     assert "not measured" not in report
     for image in results["images"]:

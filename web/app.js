@@ -14,6 +14,10 @@ import { SessionController } from './sources/session-controller.js';
 import { ViewStats } from './stats.js';
 import { createUi } from './ui.js';
 
+// Options the running live session takes from the page at once (the "options" message); the others
+// (mode, codec, rate, ...) apply to the next session.
+const LIVE_OPTIONS = ['denoise', 'accumulate'];
+
 export class App {
   // What main.js loaded: shared/constants.json, shared/protocol.json, the page's options, the
   // pipeline's shaders, the scene (loadScene's), and the canvas.
@@ -25,7 +29,7 @@ export class App {
     this.samples = this.pipeline.samples;
     this.still = new StillSampleSource(this.options.scene);
     this.session = new SessionController({ protocol, open: (handlers) => this.openSession(handlers), onFrame: (t, m) => this.onLiveFrame(t, m),
-      onOpen: () => { this.lastPose = null; this.sendPose(); this.loop(); }, onError: (e) => this.setStatus(`live: ${e.message}`) });
+      onOpen: () => { this.lastPose = null; this.syncLiveOptions(); this.sendPose(); this.loop(); }, onError: (e) => this.setStatus(`live: ${e.message}`) });
     this.viewStats = new ViewStats();
     Object.assign(this, { pixelFrame: null, reference: null, lastPose: null, lastFrameMessage: undefined, looping: false, dirty: false, drawnCameraKey: null, pending: null, ui: null });
     this.resize();
@@ -72,8 +76,18 @@ export class App {
     this.samples.clear();
     this.pixelFrame = null;
     this.viewStats.values.latencyMs = null;
-    const { codePass } = this.pipeline; // scene, mode, codec, scale, targetRate, maxSpp: from the options
+    this.liveSettings = Object.fromEntries(LIVE_OPTIONS.map((k) => [k, this.options[k]])); // what it opens with
+    const { codePass } = this.pipeline; // scene, mode, codec, scale, targetRate, maxSpp, denoise, accumulate: from the options
     return new LiveSampleSource({ ...this.options, width, height, protocol: this.protocol, codePass, renderer: this.renderer, ...handlers });
+  }
+
+  // The running session's denoise and accumulate made the options' (an options message for those
+  // that differ from what it was opened with or last sent); a new session opens with them anyway.
+  syncLiveOptions() {
+    const given = this.liveSettings;
+    const changed = given ? LIVE_OPTIONS.filter((k) => this.options[k] !== given[k]) : [];
+    const message = Object.fromEntries(changed.map((k) => [k, this.options[k]]));
+    if (changed.length && this.live?.sendOptions(message)) Object.assign(given, message);
   }
 
   // A frame whose own code named its metadata.
@@ -145,6 +159,7 @@ export class App {
   setOptions(options) {
     const resize = ['width', 'height', 'msaa'].some((k) => k in options && options[k] !== this.options[k]);
     Object.assign(this.options, options);
+    this.syncLiveOptions();
     if (resize) this.resize();
     this.pipeline.setOptions(this.options);
     this.ui?.refresh();

@@ -22,6 +22,9 @@ export function optionsFromQuery(constants, defaultScene, search = location.sear
     codec: q.get('codec') || 'h264',
     targetRate: num('rate', 4),
     maxSpp: num('maxspp', 256),
+    // the live session's server-side cleaning (README "Denoising and accumulation"): changed live
+    denoise: q.get('denoise') || constants.denoise.session_default, // one of constants.denoise.methods
+    accumulate: flag('accumulate', true),
     ui: flag('ui', true),
     ...superresDefaults(constants),
     outer: flag('outer', sr.outer),

@@ -16,6 +16,9 @@ export function createUi(app) {
   live.add(o, 'codec', ['h264', 'vp8']);
   live.add(o, 'targetRate', 0.5, 30, 0.5).name('target sample rate');
   live.add(o, 'maxSpp', 1, 4096, 1).name('spp when resting');
+  // these two change the running session at once (app.setOptions sends the options message)
+  live.add(o, 'denoise', app.constants.denoise.methods).name('denoise (server)').onChange(set('denoise'));
+  live.add(o, 'accumulate').name('accumulate (server)').onChange(set('accumulate'));
   live.add({ connect: () => app.connect().catch((e) => app.setStatus(`live: ${e.message}`)) }, 'connect').name('connect / apply');
   live.add({ disconnect: () => app.disconnect() }, 'disconnect');
   const filter = gui.addFolder('filter (paper defaults)');
@@ -39,6 +42,7 @@ export function createUi(app) {
       const latency = stats.latencyMs == null ? '–' : `${Math.round(stats.latencyMs)} ms`;
       overlay.textContent = `${stats.width}×${stats.height}  frame ${stats.frameMs.toFixed(1)} ms  ` +
         `sample age ${age}  ${stats.sampleRate.toFixed(1)} samples/s  spp ${stats.spp}  render ${Math.round(stats.renderMs)} ms  ` +
+        `denoise ${stats.denoiseMs.toFixed(1)} ms  history ${Math.round(stats.historySpp)} spp  ` +
         `${Math.round(stats.kbps)} kbit/s  latency ${latency}  frames ${stats.framesReceived}/${stats.framesMatched}/${stats.framesDropped} ` +
         `(received/matched/dropped)  ${stats.connection}`;
     },

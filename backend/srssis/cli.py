@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from srssis import SrssisError
+from srssis import SrssisError, conventions
 from srssis.camera import Camera
 from srssis.scene import registry
 from srssis.scene.poses import load_poses, pick_pose
@@ -55,14 +55,19 @@ def render(
     spp: int = typer.Option(16, help="Paths per pixel."),
     seed: int = typer.Option(0, min=0, max=2**32 - 1),
     max_depth: int = typer.Option(8, min=1, max=64, help="Path length limit (max_depth of Mitsuba's path integrator)."),
+    denoise: str = typer.Option(conventions.constants()["denoise"]["still_default"], help="What cleans the irradiance after the last pass: oidn or off (as POST /api/sample's denoise)."),
     out: Path = typer.Option(..., help="Output folder."),
 ) -> None:
     """Render one sample frame: radiance, irradiance (eq. 4), its 8-bit encoding, albedo, depth, normal."""
+    from dataclasses import replace
+
+    from srssis.render.denoise import check_method
     from srssis.scene.gltf import load_gltf
     from srssis.stream.sample_io import write_sample
     from srssis.render.sampler import Sampler, check_resolution, progressive_plan
 
     check_resolution(width, height, spp)
+    check_method(denoise)
     scene_data = load_gltf(registry.resolve(scene))
     cam = _pick_camera(scene_data, camera, pose)
     sampler = Sampler(scene_data, max_depth=max_depth)
@@ -71,8 +76,10 @@ def render(
         task = progress.add_task(f"{width}x{height}", total=spp)
         sample = sampler.render_progressive(cam, width, height, spp, seed,
                                             progress=lambda done, total: progress.update(task, completed=done))
+    sample = replace(sample, denoiser=denoise).finish()  # denoised after its last pass, as a still is
     meta = write_sample(out, sample, scene)
-    err.print(f"wrote {out}/ ({width}x{height}, {spp} spp, Imax {meta['imax']:.3g}, {meta['render_ms']:.0f} ms, {meta['variant']})")
+    cleaned = f", denoised ({denoise}) in {meta['denoise_ms']:.0f} ms" if denoise != "off" else ""
+    err.print(f"wrote {out}/ ({width}x{height}, {spp} spp, Imax {meta['imax']:.3g}, {meta['render_ms']:.0f} ms{cleaned}, {meta['variant']})")
 
 
 def _scales(text: str) -> list[float]:
@@ -97,7 +104,12 @@ def bench(
     sample_spp: Optional[int] = typer.Option(None, min=1, max=65536, help="spp of every sample (default 256, 64 with --quick)."),
     outer_scene: list[str] = typer.Option([], help="Scenes for the outer-filter table (default: all)."),
     direct: bool = typer.Option(True, help="Also judge the direct irradiance estimate."),
-    table: list[str] = typer.Option([], help="Table to measure (repeat): quality, albedo, outer, streams (Tables 4, 5), client, latency; default: all."),
+    table: list[str] = typer.Option([], help="Table to measure (repeat): quality, albedo, outer, streams (Tables 4, 5), client, latency, motion, flicker; default: all."),
+    live_spp: Optional[int] = typer.Option(None, min=1, max=65536, help="spp of a live sample (default 16): Table 1's live rows, flicker, Tables 4 and 5, the motion table."),
+    motion_rate: Optional[float] = typer.Option(None, min=0.1, max=120, help="Motion table: samples per second (default 4)."),
+    motion_latency: Optional[float] = typer.Option(None, min=0, max=10, help="Motion table: seconds from a sample's start to its arrival (default 0.25)."),
+    motion_frames: Optional[int] = typer.Option(None, min=1, max=240, help="Motion table: display frames judged along the path (default 6, 3 with --quick)."),
+    motion_scales: Optional[str] = typer.Option(None, help="Motion table: magnifications, comma-separated (default 2,4; 2 with --quick)."),
     out: Path = typer.Option(Path("bench-out"), help="Where report.md, results.json, plots and grids go."),
 ) -> None:
     """The paper's Tables 1–5 and latency, every method beside its baselines, on one machine."""
@@ -107,7 +119,9 @@ def bench(
         registry.resolve(name)
     if set(table) - set(TABLES):
         raise SrssisError(f"--table: {', '.join(sorted(set(table) - set(TABLES)))} is not one of {', '.join(TABLES)}")
-    given = {k: v for k, v in {"width": width, "height": height, "sample_spp": sample_spp}.items() if v is not None}
+    given = {k: v for k, v in {"width": width, "height": height, "sample_spp": sample_spp, "live_spp": live_spp,
+                               "motion_rate": motion_rate, "motion_latency": motion_latency, "motion_frames": motion_frames,
+                               "motion_scales": _scales(motion_scales) if motion_scales else None}.items() if v is not None}
     common = dict(poses_file=poses, pose_names=list(pose), scales=_scales(scales), direct=direct,
                   outer_scenes=list(outer_scene) or None, tables=list(table) or None, **given)
     settings = Settings.quick_defaults(list(scene), out, **common) if quick else Settings(scenes=list(scene), out=out, **common)

@@ -38,9 +38,11 @@ def test_render_writes_every_output(cornell):
     for name in ("radiance.exr", "radiance.png", "irradiance.exr", "encoded.png", "albedo.png", "depth.exr", "normal.exr", "meta.json"):
         assert (out / name).stat().st_size > 0, name
     meta = json.loads((out / "meta.json").read_text())
-    for key in ("camera", "width", "height", "spp", "seed", "max_depth", "imax", "a", "b", "mean_irradiance", "render_ms", "variant"):
+    for key in ("camera", "width", "height", "spp", "seed", "max_depth", "imax", "a", "b", "mean_irradiance", "render_ms", "variant",
+                "denoise", "denoise_ms", "history_spp"):
         assert key in meta
     assert (meta["width"], meta["height"], meta["spp"]) == (150, 150, 16)
+    assert (meta["denoise"], meta["denoise_ms"], meta["history_spp"]) == ("off", 0.0, 16.0)  # not denoised by default
     assert seconds < 60  # "in seconds": generous, as this machine is shared
 
 
@@ -102,6 +104,7 @@ GOOD = {"matrixWorld": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 1, 3.7, 1], "fov"
         (["--scene", "cornell", "--pose", "default", "--width", "abc"], "width"),
         (["--scene", "cornell", "--pose", "default", "--spp", 0], "spp"),
         (["--scene", "/tmp/does-not-exist.glb", "--pose", "default"], "no such file"),
+        (["--scene", "cornell", "--pose", "default", "--denoise", "bm3d"], "denoise must be one of oidn, off"),
     ],
 )
 def test_bad_arguments_end_with_one_line_and_no_traceback(tmp_path, args, needle):
@@ -120,6 +123,21 @@ def test_bad_arguments_end_with_one_line_and_no_traceback(tmp_path, args, needle
     lines = [l for l in proc.stderr.splitlines() if l.strip() and not l.startswith("INFO")]
     assert len(lines) == 1, proc.stderr
     assert needle in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_denoise_oidn_cleans_the_irradiance_it_writes(tmp_path):
+    args = ["render", "--scene", "cornell", "--pose", "default", "--width", 32, "--height", 24, "--spp", 4]
+    proc = run(*args, "--denoise", "oidn", "--out", tmp_path / "oidn")
+    assert proc.returncode == 0, proc.stderr
+    assert "denoised (oidn)" in proc.stderr
+    meta = json.loads((tmp_path / "oidn" / "meta.json").read_text())
+    assert meta["denoise"] == "oidn" and meta["denoise_ms"] > 0
+    assert run(*args, "--out", tmp_path / "off").returncode == 0
+    clean, raw = read_exr(tmp_path / "oidn" / "irradiance.exr"), read_exr(tmp_path / "off" / "irradiance.exr")
+    assert clean.shape == raw.shape and np.isfinite(clean).all()
+    # the same paths, cleaned: far less pixel-to-pixel variation
+    roughness = lambda irr: np.abs(np.diff(irr, axis=1)).mean()
+    assert roughness(clean) < 0.7 * roughness(raw), (roughness(clean), roughness(raw))
 
 
 def test_camera_file_with_named_pose(tmp_path):

@@ -27,8 +27,8 @@ export class LiveSampleSource {
   // message; onState(state) for 'open', 'failed', 'disconnected' and 'closed'.
   // protocol: shared/protocol.json, whose "down" messages' required fields are checked on arrival
   // codePass, renderer: read each frame's code (codePass.codes distinct codes: seqs modulo that)
-  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, protocol, codePass, renderer, onFrame, onMessage, onState }) {
-    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, protocol, codePass, renderer, onFrame, onMessage, onState });
+  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, denoise, accumulate, protocol, codePass, renderer, onFrame, onMessage, onState }) {
+    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, denoise, accumulate, protocol, codePass, renderer, onFrame, onMessage, onState });
     this.codes = codePass.codes;
     this.invalid = 0;
     this.metas = new Map(); // seq -> frame message, until its video frame is shown
@@ -49,6 +49,7 @@ export class LiveSampleSource {
       body: JSON.stringify({
         scene: this.scene, mode: this.mode, codec: this.codec, width: this.width, height: this.height,
         scale: this.scale, target_rate: this.targetRate, max_spp: this.maxSpp,
+        ...(this.denoise !== undefined && { denoise: this.denoise }), ...(this.accumulate !== undefined && { accumulate: this.accumulate }),
       }),
     });
     if (!response.ok) throw await refusal(response, 'session');
@@ -169,6 +170,14 @@ export class LiveSampleSource {
   sendPose(camera, t) {
     if (this.channel?.readyState !== 'open') return false;
     this.channel.send(JSON.stringify({ type: 'pose', seq: this.poseSeq++, camera, t }));
+    return true;
+  }
+
+  // Changes options of the running session (the up "options" message: denoise, accumulate, ...);
+  // the server renders the view again with them. False where the channel is not open.
+  sendOptions(options) {
+    if (this.channel?.readyState !== 'open') return false;
+    this.channel.send(JSON.stringify({ type: 'options', ...options }));
     return true;
   }
 

@@ -20,10 +20,11 @@ export class SessionController {
     this.connection = 'none';
     this.errors = 0;
     this.kbps = 0;
+    this.settings = { denoise: null, accumulate: null }; // the session's, as its hello and then its frames say
   }
 
   get stats() {
-    return { ...(this.latest?.stats || NO_FRAMES), kbps: this.kbps, errors: this.errors, connection: this.connection };
+    return { ...(this.latest?.stats || NO_FRAMES), kbps: this.kbps, errors: this.errors, connection: this.connection, ...this.settings };
   }
 
   // Replaces any session with a new one; resolves with its id once connected.
@@ -67,5 +68,8 @@ export class SessionController {
   onMessage(message) {
     if (message.type === 'error') this.errors += 1;
     if (message.type === 'frame') this.kbps = message.kbps;
+    // denoise and accumulate: the hello's settings, then what each frame was made with
+    const said = message.type === 'frame' ? message.meta : message.type === 'hello' ? message : {};
+    for (const key of Object.keys(this.settings)) if (key in said) this.settings[key] = said[key];
   }
 }

@@ -21,7 +21,8 @@ PRESENT_FOV = 60.0
 CONFIGS = {"sample 90°, present 60°": 90.0, "equal FOV 60°": 60.0}  # config → sample FOV
 
 
-def _translated(camera: Camera, right: float, back: float) -> Camera:
+def translated(camera: Camera, right: float, back: float) -> Camera:
+    """Moved `right` metres along its right axis and `back` metres along its back axis."""
     m = camera.matrix.copy()
     m[:3, 3] += m[:3, 0] * right + m[:3, 2] * back
     return camera.model_copy(update={"matrixWorld": m.T.ravel().tolist()})
@@ -41,8 +42,8 @@ def _yawed(camera: Camera, degrees: float) -> Camera:
 # camera is the scene's pose itself (a view a user can have, inside the scene), the sample a step
 # behind it in time (1 m to its left, 1 m in front of it, turned the other way).
 MOVES = {
-    "1 m lateral": lambda c: _translated(c, -1.0, 0.0),
-    "1 m backward": lambda c: _translated(c, 0.0, -1.0),
+    "1 m lateral": lambda c: translated(c, -1.0, 0.0),
+    "1 m backward": lambda c: translated(c, 0.0, -1.0),
     "15° rotation": lambda c: _yawed(c, -15.0),
     "20° rotation": lambda c: _yawed(c, -20.0),
 }

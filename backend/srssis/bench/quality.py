@@ -6,18 +6,21 @@ transform.
 Methods, per magnification s (sample w/s × h/s):
 - srssis: the client's shader (MSAA 4×) on the eq. 4 irradiance;
 - srssis (no MSAA): the same shader, one sample per pixel;
+- srssis denoised: the shader on the same sample's irradiance through the server's denoiser
+  (srssis.render.denoise, OIDN), as a live session streams it;
 - srssis (direct estimate): the shader on irradiance estimated without the ratio (srssis.render.direct);
 - bilinear irradiance: the NumPy twin's bilinear irradiance upsampling (no edge-stopping) on the
   client's own G-buffer at pixel centres;
 - bicubic radiance / FSR 1 EASU radiance: the sample's low-resolution radiance, tone-mapped,
   streamed and upscaled on the client (what a low-resolution pixel stream plus upscaling gives);
-- native pixel streaming (s = 1): full-resolution radiance at the same spp through the codec.
+  rendered jittered (anti-aliased pixels, as a pixel stream would be) where srssis samples texel centres;
+- native pixel streaming (s = 1): full-resolution radiance at the same spp through the codec (jittered).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -28,18 +31,20 @@ from srssis.stream.display import to_display
 from srssis.bench.metrics import display_float, flip, psnr, psnr_noise_corrected, ssim
 from srssis.bench.references import CEILING_SEEDS, cached_spp, noise_ceiling, reference_radiance, reference_sample
 from srssis.stream.sample_io import encode_sample
+from srssis.render import denoise
 from srssis.render.sampler import Sample, Sampler
 from srssis.twin.superres import SampleFrame, ViewBuffers, bilinear_irradiance
 from srssis.bench import upscale
 from srssis.bench.client import open_client, read_buffer, read_pixels, sample_message
-from srssis.bench.rows import QualityRow
+from srssis.bench.rows import (ACCUMULATED, DENOISED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME, SRSSIS,  # noqa: F401
+                               QualityRow)  # ACCUMULATED and the live natives: srssis.bench.live's
 from srssis.bench.video import transmit
 
 SAMPLE_SEED = 11  # far from the references' seeds: a sample never repeats a reference's paths
 CEILING_MARGIN_DB = 6.0  # a reference's ceiling stands this far above the best figure it judges
 
-SRSSIS, NO_MSAA, DIRECT = "srssis", "srssis (no MSAA)", "srssis (direct estimate)"
-BILINEAR, BICUBIC, EASU, NATIVE = "bilinear irradiance", "bicubic radiance", "FSR 1 EASU radiance", "native pixel streaming"
+NO_MSAA, DIRECT = "srssis (no MSAA)", "srssis (direct estimate)"  # and SRSSIS, NATIVE, DENOISED (rows)
+BILINEAR, BICUBIC, EASU = "bilinear irradiance", "bicubic radiance", "FSR 1 EASU radiance"
 
 
 @dataclass
@@ -68,6 +73,12 @@ class Case:
     images: dict[str, np.ndarray] = field(default_factory=dict)  # display-referred [0, 1], row 0 at the top
     sample_pixels: int = 0
     bytes_per_frame: dict[str, int] = field(default_factory=dict)
+    extra: dict[str, dict] = field(default_factory=dict)  # per method: its row's own fields (NotRequired ones, sample_pixels)
+
+
+def denoised(sample: Sample) -> Sample:
+    """The same sample (its paths, its prior) with its irradiance through the server's denoiser."""
+    return replace(sample, denoiser=denoise.OIDN)
 
 
 def reference(scene, camera: Camera, width: int, height: int, spp: int, progress=None, sampler: Sampler | None = None) -> tuple[np.ndarray, dict]:
@@ -121,14 +132,17 @@ def streamed_radiance(radiance: np.ndarray, codec_name: str) -> tuple[np.ndarray
     return sent.frames[0].astype(np.float64) / 255.0, sent.bytes_per_frame[0]
 
 
-def render_sample(sampler: Sampler, view: View, camera: Camera, width: int, height: int, spp: int, seed: int) -> Sample:
+def render_sample(sampler: Sampler, view: View, camera: Camera, width: int, height: int, spp: int, seed: int,
+                  texel_centre: bool | None = None) -> Sample:
     """`Sampler.render_progressive`, cached on disk like the references (bit-identical either way),
-    so a repeated bench run judges the very same samples without rendering them again."""
-    return reference_sample(view.path, camera, width, height, spp, seed=seed, sampler=sampler)
+    so a repeated bench run judges the very same samples without rendering them again. Texel-centred
+    as the sampler is, unless `texel_centre` says otherwise."""
+    centre = sampler.texel_centre if texel_centre is None else texel_centre
+    return reference_sample(view.path, camera, width, height, spp, seed=seed, sampler=sampler, texel_centre=centre)
 
 
 def native_case(sampler: Sampler, view: View, spp: int, seed: int, codec_name: str) -> Case:
-    full = render_sample(sampler, view, view.aspect_camera, view.width, view.height, spp, seed)
+    full = render_sample(sampler, view, view.aspect_camera, view.width, view.height, spp, seed, texel_centre=False)
     image, size = streamed_radiance(full.radiance, codec_name)
     return Case(1.0, {NATIVE: image}, view.width * view.height, {NATIVE: size})
 
@@ -148,12 +162,16 @@ def magnified_case(page, sampler: Sampler, view: View, scale: float, spp: int, s
     colour, _ = bilinear_irradiance(view_buffers(page), sample_frame(sample, received, mapping), background=view.background)
     case.images[BILINEAR] = np.flipud(display_float(colour))
     case.bytes_per_frame.update({SRSSIS: size, NO_MSAA: size, BILINEAR: size})
+    message, _, _, size = streamed_sample(denoised(sample), view.scene, codec_name)
+    case.images[DENOISED] = show_samples(page, view.scene, [message], msaa=True)
+    case.bytes_per_frame[DENOISED] = size
     if direct_sampler is not None:
         direct = direct_sampler(camera, w, h, spp, seed)
         message, _, _, size = streamed_sample(direct, view.scene, codec_name)
         case.images[DIRECT] = show_samples(page, view.scene, [message], msaa=True)
         case.bytes_per_frame[DIRECT] = size
-    low, size = streamed_radiance(sample.radiance, codec_name)
+    pixels = render_sample(sampler, view, camera, w, h, spp, seed, texel_centre=False) if sampler.texel_centre else sample
+    low, size = streamed_radiance(pixels.radiance, codec_name)
     case.images[BICUBIC] = upscale.bicubic(low, view.height, view.width)
     case.images[EASU] = upscale.fsr1(low, view.height, view.width)
     case.bytes_per_frame.update({BICUBIC: size, EASU: size})
@@ -179,6 +197,7 @@ def score(view: View, cases: list[Case], ref: np.ndarray, noise: dict, extra: di
                                    ssim=ssim(image, ref), flip=mean_flip, ceiling=noise["ceiling"], ref_spp=noise["spp"],
                                    sample_pixels=case.sample_pixels, bytes_per_frame=case.bytes_per_frame.get(method),
                                    **(extra or {})))
+            rows[-1].update(case.extra.get(method, {}))  # the method's own fields (its sample_pixels, spp, timings)
     return rows, maps
 
 

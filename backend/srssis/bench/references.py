@@ -40,6 +40,7 @@ from srssis import SrssisError
 from srssis.camera import Camera
 from srssis.scene.gltf import Scene, load_gltf
 from srssis.bench.metrics import display_float, mse, psnr_from_mse
+from srssis.render import centred
 from srssis.render.sampler import DEFAULT_MAX_DEPTH, Progress, Sample, Sampler, check_resolution, pass_spp_for, progressive_plan
 from srssis.scene import registry
 from srssis.render.variant import select_variant
@@ -108,10 +109,11 @@ class ReferenceSpec:
     height: int
     seed: int = REFERENCE_SEED
     max_depth: int = DEFAULT_MAX_DEPTH
+    texel_centre: bool = False  # a sample frame's texel-centred paths (Sampler); a reference jitters (a pixel average)
 
     @classmethod
     def of(cls, scene: str | Path | Scene, camera: Camera | str, width: int, height: int,
-           seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH) -> "ReferenceSpec":
+           seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, texel_centre: bool = False) -> "ReferenceSpec":
         """`scene`: a built-in name, a .glb/.gltf path or a loaded Scene; `camera`: a Camera or the
         name of one of the scene's poses (the scene is then loaded, once, and that Scene rendered)."""
         label = _label(scene)
@@ -120,7 +122,7 @@ class ReferenceSpec:
             camera = scene.pose(camera)
         path = _scene_path(scene)
         return cls(scene if isinstance(scene, Scene) else path, path, label, camera.with_aspect(width / height),
-                   width, height, seed, max_depth)
+                   width, height, seed, max_depth, bool(texel_centre))
 
     def with_seed(self, seed: int) -> "ReferenceSpec":
         return replace(self, seed=seed)
@@ -134,6 +136,8 @@ class ReferenceSpec:
         """What the images depend on, hashed: the scene file's bytes, camera, size, seed, max_depth."""
         ident = {"format": FORMAT, "pass_spp": pass_spp_for(self.width, self.height), "scene": self.scene_hash, "camera": self.camera.model_dump(),
                  "width": self.width, "height": self.height, "seed": self.seed, "max_depth": self.max_depth}
+        if self.texel_centre:  # named only when on: the jittered entries cached before it keep their names
+            ident["texel_centre"] = centred.VERSION
         return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:24]
 
     def stem(self, spp: int) -> Path:
@@ -155,7 +159,7 @@ class ReferenceSpec:
 
     def sampler(self) -> Sampler:
         """A sampler of this scene (it loads the scene into Mitsuba)."""
-        return Sampler(self.scene)
+        return Sampler(self.scene, texel_centre=self.texel_centre)
 
     def radiance(self, spp: int, progress: Progress | None = None, sampler: Sampler | Callable[[], Sampler] | None = None,
                  checkpoint_s: float = CHECKPOINT_S) -> np.ndarray:
@@ -256,6 +260,7 @@ def _radiance(spec: ReferenceSpec, spp: int, progress: Progress | None, sampler:
         sampler = spec.sampler()
     elif not isinstance(sampler, Sampler):
         sampler = sampler()
+    sampler = sampler.texel_centred(spec.texel_centre)  # a reference is jittered whatever the sampler's default
     if scene_hash(sampler.scene.path) != spec.scene_hash:
         raise ValueError(f"the sampler given renders {sampler.scene.path.name}, not {spec.path.name}")
     log.info("reference %s: %dx%d, %d spp%s", npy.name, spec.width, spec.height, spp,
@@ -300,7 +305,7 @@ def _finish(spec: ReferenceSpec, stem: Path, sample: Sample) -> np.ndarray:
     info = {"scene": spec.label, "scene_file": str(spec.path),
             "camera": sample.camera.model_dump(), "width": sample.width, "height": sample.height, "spp": sample.spp,
             "seed": sample.seed, "max_depth": sample.max_depth, "passes": sample.passes, "variant": sample.variant,
-            "render_s": round(sample.render_ms / 1000, 3)}
+            "render_s": round(sample.render_ms / 1000, 3), "texel_centre": spec.texel_centre}
     atomic_write(stem.with_suffix(".json"), json.dumps(info, indent=2).encode())
     return radiance
 
@@ -349,7 +354,8 @@ def noise_ceiling(scene: str | Path | Scene, camera: Camera | str, width: int, h
 
 def reference_sample(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
                      seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, progress: Progress | None = None,
-                     sampler: Sampler | Callable[[], Sampler] | None = None) -> Sample:
+                     sampler: Sampler | Callable[[], Sampler] | None = None, texel_centre: bool = False) -> Sample:
     """The whole converged Sample behind a reference (radiance, emission, albedo, G-buffer, and so
-    its irradiance): a converged *sample frame*, cached like the reference."""
-    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth).sample(spp, progress, sampler)
+    its irradiance): a converged *sample frame*, cached like the reference. `texel_centre`: its
+    paths start at texel centres, as a live sample's do (Sampler), instead of jittered."""
+    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth, texel_centre).sample(spp, progress, sampler)

@@ -14,6 +14,17 @@ IRRADIANCE_STREAM = "srssis irradiance"
 NATIVE_STREAM = "pixel streaming (native radiance)"
 SERVER_SAMPLE = "srssis sample"
 SERVER_NATIVE = "native radiance"
+# Table 1's methods the report names (srssis.bench.quality has them all; the live ones: srssis.bench.live)
+SRSSIS, NATIVE = "srssis", "native pixel streaming"
+DENOISED, ACCUMULATED = "srssis denoised", "srssis denoised + accumulated"
+NATIVE_DENOISED, NATIVE_EQUAL_TIME = "native pixel streaming denoised", "native at equal server time"
+# the live variants in Tables 4 and 5 (srssis.bench.stream_cost): the streams, and the server's steps
+IRRADIANCE_DENOISED = "srssis irradiance, denoised"
+IRRADIANCE_ACCUMULATED = "srssis irradiance, denoised + accumulated"
+SERVER_DENOISE = "OIDN denoiser"
+SERVER_ACCUMULATE = "accumulation (reproject + blend)"
+SERVER_NATIVE_DENOISE = "native radiance OIDN (albedo + normal)"
+SERVER_PROBE_SAMPLE, SERVER_PROBE_DENOISE = "srssis sample, 150² probe", "OIDN denoiser, 150² probe"
 # the texture-filtering table's methods and readouts (srssis.bench.albedo)
 ALBEDO_FOOTPRINT, ALBEDO_ONE_TAP = "footprint taps", "one tap"
 ALBEDO_CENTRES, ALBEDO_MSAA = "pixel centres (readBuffer)", "MSAA 4× (final image)"
@@ -36,7 +47,10 @@ class QualityRow(TypedDict):
     ref_spp: int
     sample_pixels: int
     bytes_per_frame: int | None  # the streamed frame's size
-    sample_spp: NotRequired[int]  # what the bench adds to every row of a run
+    sample_spp: NotRequired[int]  # what the bench adds to every row of a run (the live rows: the live spp)
+    spp: NotRequired[int]  # the method's own paths per pixel, where not sample_spp (native at equal server time)
+    render_ms: NotRequired[float]  # the live rows: the render behind the image (srssis: the sample's; native: its own)
+    denoise_ms: NotRequired[float]  # the live rows: the denoiser's time behind the image (0 for none)
 
 
 class ReferenceRow(TypedDict):
@@ -84,6 +98,9 @@ class BandwidthRow(TypedDict):
     interpolation: bool
     bytes_per_s: float
     ratio_to_native: float
+    spp: NotRequired[int]  # the samples' paths per pixel (the live spp)
+    capped_bytes_per_s: NotRequired[float]  # the same frames at the live sessions' bitrate cap
+    clipped: NotRequired[bool]  # the cap cut the stream (capped below 0.97 × constant quality)
     kbit_per_s: NotRequired[float]
 
 
@@ -100,6 +117,26 @@ class ServerRow(TypedDict):
     spp: int
     ms_per_frame: float
     ratio_to_native: float
+    ratio_to_sample: NotRequired[float]  # a step after the render (denoiser, accumulation): ÷ the sample's render
+
+
+class FlickerRow(TypedDict):
+    """Flicker at rest (srssis.bench.flicker): the mean absolute change between successive frames
+    of one method over independent live samples of a resting view, against the reference's own."""
+
+    scene: str
+    pose: str
+    width: int
+    height: int
+    scale: float
+    method: str
+    spp: int
+    frames: int
+    change: float  # mean |frame k+1 − frame k|, display-referred [0, 1]
+    reference_change: float  # the same between the two independently seeded references
+    ratio: float  # change ÷ reference_change
+    ref_spp: int  # each reference's spp
+    measured_on: str  # what the frames are ("client output": the client's final image)
 
 
 class ClientRow(TypedDict):
@@ -152,6 +189,36 @@ class AlbedoRow(TypedDict):
     ref_spp: int
 
 
+class MotionRow(TypedDict):
+    """The motion table: one method at one magnification over frames of the scene's bench path,
+    the live loop simulated (srssis.bench.motion)."""
+
+    scene: str
+    method: str  # srssis.bench.motion: RAW, DENOISED, ACCUMULATED or PIXEL
+    scale: float  # 1 for pixel streaming
+    width: int
+    height: int
+    sample_width: int
+    sample_height: int
+    spp: int  # every sample's (and pixel-stream frame's) paths per pixel
+    rate: float  # samples per second
+    latency_ms: float  # from a sample's start to its arrival
+    fps: float  # the display's
+    frames: int  # judged
+    psnr_mean: float  # the mean of the frames' PSNRs
+    psnr_worst: float
+    worst_time_s: float
+    psnr_seen: float  # of the squared errors pooled over the frames' pixels the sample saw
+    psnr_unseen: float  # ... and over their covered pixels it did not
+    seen_fraction: float
+    lag_ms: float  # mean age of the newest shown sample's pose at the frames judged
+    frame_psnr: list[float]
+    frame_times_s: list[float]
+    ceiling: float  # the lowest of the frames' references' noise ceilings
+    ref_spp: int
+    margin_met: bool  # for every frame's reference
+
+
 class ImageRow(TypedDict):
     """An image grid the report links to, its path relative to the output folder."""
 
@@ -175,6 +242,8 @@ class Results(TypedDict, total=False):
 
     settings: dict[str, Any]
     quality: list[QualityRow]
+    live_quality: list[QualityRow]  # Table 1 at the live spp (srssis.bench.live)
+    flicker: list[FlickerRow]
     references: list[ReferenceRow]
     outer: list[OuterRow]
     bandwidth: list[BandwidthRow]
@@ -182,6 +251,7 @@ class Results(TypedDict, total=False):
     client: list[ClientRow]
     latency: list[LatencyRow]
     albedo: list[AlbedoRow]
+    motion: list[MotionRow]
     images: list[ImageRow]
     errors: list[ErrorRow]
     notes: list[str]

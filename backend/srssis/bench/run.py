@@ -26,7 +26,7 @@ from srssis.scene.gltf import load_gltf
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
 from srssis.scene.poses import load_poses
-from srssis.bench import albedo, client_cost, latency, outer, quality, report, stream_cost
+from srssis.bench import albedo, client_cost, flicker, latency, live, motion, outer, quality, report, stream_cost
 from srssis.bench.harness import chromium, serving
 from srssis.bench.path import bench_path
 from srssis.bench.rows import BandwidthRow, ErrorRow, ImageRow, ReferenceRow, Results, ServerRow
@@ -56,7 +56,7 @@ NOTES = [
 
 
 # what `tables` may name; None measures them all
-TABLES = ("quality", "albedo", "outer", "streams", "client", "latency")
+TABLES = ("quality", "albedo", "outer", "streams", "client", "latency", "motion", "flicker")
 
 
 @dataclass
@@ -78,19 +78,27 @@ class Settings:
     outer_scenes: list[str] | None = None  # None: every scene
     fps: float = 30.0
     path_seconds: float = 2.0
-    path_spp: int = 16
     interpolated: int = 3
     client_frames: int = 20
     client_rounds: int = 3
     latency_scale: float = 4.0
     latency_poses: int = 8
     albedo_spp: int = albedo.ALBEDO_SPP
+    live_spp: int = 16  # a live sample's paths per pixel (the motion table's samples and pixel-stream frames;
+    # Table 1's live rows, the flicker table, Tables 4 and 5)
+    flicker_frames: int = 6  # independent live samples of the resting view (srssis.bench.flicker)
+    motion_rate: float = 4.0  # samples per second in the motion table's simulated live loop
+    motion_latency: float = 0.25  # s from a sample's start to its arrival
+    motion_frames: int = 6  # display frames judged along the path
+    motion_scales: list[float] = field(default_factory=lambda: [2.0, 4.0])
+    motion_seconds: float = 4.0  # of the bench path
     tables: list[str] | None = None  # of TABLES (streams: Tables 4 and 5); None: every one
 
     @classmethod
     def quick_defaults(cls, scenes: list[str], out: Path, **overrides) -> "Settings":
         base = dict(quick=True, width=96, height=96, sample_spp=64, ref_spp=256, ref_spp_max=2048, path_seconds=1.0,
-                    client_frames=8, client_rounds=2, latency_poses=4, albedo_spp=256)
+                    client_frames=8, client_rounds=2, latency_poses=4, albedo_spp=256,
+                    motion_frames=3, motion_scales=[2.0], motion_seconds=1.0, flicker_frames=4)
         return cls(scenes=scenes, out=out, **{**base, **overrides})
 
 
@@ -170,8 +178,8 @@ class Steps:
 
 def _step_count(scenes: list[BenchScene], settings: Settings) -> int:
     # per view: each magnification, native, the judging; the albedo
-    per_view = (len(settings.scales) + 2) * _wants(settings, "quality") + _wants(settings, "albedo")
-    per_scene = sum(_wants(settings, t) for t in ("streams", "client", "latency"))
+    per_view = (2 * len(settings.scales) + 3) * _wants(settings, "quality") + _wants(settings, "albedo")  # + the live spp's
+    per_scene = sum(_wants(settings, t) for t in ("streams", "client", "latency", "motion", "flicker"))
     outer_count = sum(len(outer.MOVES) for s in scenes if _wants_outer(s, settings))
     return sum(len(s.poses) * per_view + per_scene for s in scenes) + outer_count
 
@@ -212,14 +220,37 @@ def _quality(page, server, sampler, scene: BenchScene, settings: Settings, resul
         results["quality"] += rows
         results["references"].append(ReferenceRow(scene=scene.name, pose=pose, width=view.width, height=view.height,
                                                   spp=noise["spp"], ceiling=noise["ceiling"], margin_met=noise["margin_met"]))
-        native = cases[-1]
-        for case in cases[:-1]:
-            path = _grid_path(settings.out, scene.name, pose, f"x{case.scale:g}")
-            shown = {**case.images, **native.images}
-            known = {m: flips[(case.scale, m)] for m in case.images} | {m: flips[(native.scale, m)] for m in native.images}
-            report.image_grid(shown, ref, path, f"{scene.name} ({pose}), ×{case.scale:g}", known)
-            results["images"].append(ImageRow(scene=scene.name, pose=pose, scale=case.scale, path=str(path.relative_to(settings.out))))
+        _grids(view, cases, ref, flips, settings, results)
+        steps.done(f"{scene.name} {pose}: the live spp ({settings.live_spp})")
+        cases = live.live_cases(page, sampler, view, settings.scales, settings.live_spp, settings.seed, settings.codec,
+                                progress=lambda scale: steps.done())
+        rows, flips = quality.score(view, cases, ref, noise, extra={"sample_spp": settings.live_spp})  # its reference
+        results["live_quality"] += rows
+        _grids(view, cases, ref, flips, settings, results, "live")
         steps.done()
+
+
+def _grids(view: quality.View, cases: list[quality.Case], ref, flips: dict, settings: Settings, results: Results,
+           table: str | None = None) -> None:
+    """A grid per magnified case, with the ×1 case (the last) beside it; `table`: None for Table 1's."""
+    native = cases[-1]
+    spp = f", {settings.live_spp} spp" if table == "live" else ""
+    for case in cases[:-1]:
+        path = _grid_path(settings.out, view.scene, view.pose, f"x{case.scale:g}", *([table] if table else []))
+        known = {m: flips[(case.scale, m)] for m in case.images} | {m: flips[(native.scale, m)] for m in native.images}
+        report.image_grid({**case.images, **native.images}, ref, path, f"{view.scene} ({view.pose}), ×{case.scale:g}{spp}", known)
+        results["images"].append(ImageRow(scene=view.scene, pose=view.pose, scale=case.scale,
+                                          path=str(path.relative_to(settings.out)), **({"table": table} if table else {})))
+
+
+def _flicker(page, server, sampler, scene: BenchScene, settings: Settings, results: Results) -> None:
+    """Flicker at rest on the scene's first pose, against the references Table 1 judged it by."""
+    pose = next(iter(scene.poses))
+    view = scene.view(pose, settings.width, settings.height)
+    judged = [r["spp"] // 2 for r in results["references"] if (r["scene"], r["pose"]) == (scene.name, pose)]
+    quality.open_view(page, server, view)
+    results["flicker"] += flicker.measure(page, sampler, view, settings.scales, settings.live_spp, settings.seed, settings.codec,
+                                          settings.flicker_frames, judged[-1] if judged else settings.ref_spp)
 
 
 def _albedo(page, server, sampler, scene: BenchScene, settings: Settings, results: Results, steps: Steps) -> None:
@@ -244,8 +275,24 @@ def _outer(page, server, sampler, scene: BenchScene, settings: Settings, results
                                           path=str(path.relative_to(settings.out)), table="outer"))
 
 
+def _motion(page, server, sampler, scene: BenchScene, settings: Settings, results: Results) -> None:
+    pose = next(iter(scene.poses))
+    view = scene.view(pose, settings.width, settings.height)
+    quality.open_view(page, server, view)
+    cameras = bench_path(scene.data, scene.poses, settings.fps, settings.motion_seconds)
+    rows, grids = motion.measure(page, sampler, view, cameras, settings.motion_scales, settings.live_spp, settings.motion_rate,
+                                 settings.motion_latency, settings.motion_frames, settings.fps, settings.seed, settings.codec,
+                                 settings.ref_spp, settings.ref_spp_max)
+    results["motion"] += rows
+    for title, scale, images, ref in grids:
+        path = _grid_path(settings.out, "motion", title)
+        report.image_grid(images, ref, path, title)
+        results["images"].append(ImageRow(scene=scene.name, pose="bench path", scale=scale,
+                                          path=str(path.relative_to(settings.out)), table="motion"))
+
+
 def _streams(sampler, scene: BenchScene, cameras: list[Camera], settings: Settings, results: Results) -> None:
-    bandwidth, server = stream_cost.measure(sampler, cameras, settings.width, settings.height, settings.scales, settings.path_spp,
+    bandwidth, server = stream_cost.measure(sampler, cameras, settings.width, settings.height, settings.scales, settings.live_spp,
                                             settings.fps, settings.interpolated, settings.codec)
     path_run = {"scene": scene.name, "frames": len(cameras), "fps": settings.fps}  # first in each row
     results["bandwidth"] += [BandwidthRow(**path_run, **r, kbit_per_s=8 * r["bytes_per_s"] / 1000) for r in bandwidth]
@@ -275,6 +322,10 @@ def _scene(context, server, scene: BenchScene, settings: Settings, results: Resu
             _attempt(results, "albedo", scene, lambda: _albedo(page, server, sampler, scene, settings, results, steps))
         if _wants_outer(scene, settings):
             _attempt(results, "outer filter", scene, lambda: _outer(page, server, sampler, scene, settings, results, steps))
+        if _wants(settings, "flicker"):
+            steps.doing(f"{scene.name}: flicker at rest")
+            _attempt(results, "flicker", scene, lambda: _flicker(page, server, sampler, scene, settings, results))
+            steps.done()
         cameras = bench_path(scene.data, scene.poses, settings.fps, settings.path_seconds)
         if _wants(settings, "streams"):
             steps.doing(f"{scene.name}: bandwidth and server cost over the camera path")
@@ -286,6 +337,10 @@ def _scene(context, server, scene: BenchScene, settings: Settings, results: Resu
             _attempt(results, "client cost", scene, lambda: results["client"].extend(client_cost.measure(
                 page, server, scene.name, settings.width, settings.height, settings.client_frames, settings.client_rounds,
                 camera=camera.model_dump())))
+            steps.done()
+        if _wants(settings, "motion"):
+            steps.doing(f"{scene.name}: the live loop along the camera path")
+            _attempt(results, "motion", scene, lambda: _motion(page, server, sampler, scene, settings, results))
             steps.done()
         if _wants(settings, "latency"):
             steps.doing(f"{scene.name}: latency over WebRTC")
@@ -316,8 +371,8 @@ def run(settings: Settings, console: Console | None = None) -> Results:
     scenes = [bench_scene(arg, settings) for arg in settings.scenes]
     settings.out.mkdir(parents=True, exist_ok=True)
     results = Results(settings={k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()},
-                      quality=[], references=[], albedo=[], outer=[], bandwidth=[], server=[], client=[], latency=[], images=[],
-                      errors=[], notes=list(NOTES))
+                      quality=[], references=[], albedo=[], outer=[], bandwidth=[], server=[], client=[], latency=[], motion=[], live_quality=[], flicker=[], images=[],
+                      errors=[], notes=[*NOTES, *live.NOTES])
     t0 = time.monotonic()
     columns = (TextColumn("[bold]bench[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("{task.description}"))
     with _browser() as context, Progress(*columns, console=console) as progress:

@@ -44,7 +44,7 @@ class History:
     def of(cls, sample) -> "History":
         """A finished sample's history (srssis.render.sampler.Sample: its accumulated irradiance)."""
         irradiance, length = sample.accumulated
-        return cls(sample.camera, irradiance, length, sample.depth, sample.normal, sample.valid)
+        return cls(sample.camera, irradiance, length, sample.depth, sample.normal, sample.valid & sample.hit)
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,9 @@ def tap_agrees(history: History, rows, cols, expected_depth, normal) -> np.ndarr
 
 
 def reproject(history: History, position: np.ndarray, normal: np.ndarray, valid: np.ndarray) -> Prior:
-    """The history seen from a new sample's pixels (their world positions, normals, validity)."""
+    """The history seen from a new sample's pixels (their world positions, normals, validity).
+    A pixel whose centre ray found no surface (valid from a jittered path's hit) has none."""
+    valid = valid & (np.linalg.norm(normal, axis=-1) > 0.5)
     rows, cols, weights, expected = _taps(history, position.astype(np.float64))
     keep = tap_agrees(history, rows, cols, expected, normal) & valid[..., None]
     h, w = history.valid.shape

@@ -3,6 +3,7 @@ estimates its screen-space irradiance (paper eq. 4), with progressive refinement
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import time
@@ -20,7 +21,7 @@ from srssis import conventions
 from srssis.camera import Camera, sensor_dict, update_sensor
 from srssis.scene.gltf import Scene, load_gltf
 from srssis.scene.to_mitsuba import to_mitsuba
-from srssis.render import denoise
+from srssis.render import centred, denoise
 from srssis.render.accumulate import Prior, blend
 from srssis.render.shapes import KERNELS, Shape, shape
 from srssis.render.variant import mitsuba, select_variant
@@ -205,9 +206,18 @@ class Sampler:
     """Renders sample frames of one scene. Keeps one Mitsuba sensor per padded film size (sizes and
     clip planes are quantised: srssis.render.shapes) and moves it per frame (no scene reload, no
     kernel recompile for a camera or seed change). `max_depth` is the default path length limit;
-    render() takes another per call (one integrator per limit, one scene)."""
+    render() takes another per call (one integrator per limit, one scene).
 
-    def __init__(self, scene: Scene | str | Path, max_depth: int = DEFAULT_MAX_DEPTH):
+    `texel_centre` (default: constants irradiance.texel_centre): every path of a texel starts from
+    the ray through its centre, the G-buffer's ray (srssis.render.centred), so a silhouette texel's
+    irradiance is that of the surface the G-buffer names; off, paths are jittered over the texel (a
+    film's anti-aliased pixel average: what a reference is). The scalar variant always jitters."""
+
+    def __init__(self, scene: Scene | str | Path, max_depth: int = DEFAULT_MAX_DEPTH, texel_centre: bool | None = None):
+        if texel_centre is None:
+            texel_centre = bool(conventions.constants()["irradiance"]["texel_centre"])
+        self.texel_centre = bool(texel_centre)
+        self._sibling: Sampler | None = None  # texel_centred(not self.texel_centre), made on first use
         self.scene = scene if isinstance(scene, Scene) else load_gltf(scene)
         self.variant = select_variant()
         mi = mitsuba()
@@ -223,6 +233,17 @@ class Sampler:
         }
         self._sensors: OrderedDict[tuple[int, int], object] = OrderedDict()
         self._loaded: OrderedDict[str, object] = OrderedDict()  # integrator() by spec: the radiance's per max_depth, others'
+
+    def texel_centred(self, on: bool) -> "Sampler":
+        """This sampler with texel-centred paths on or off: itself, or a sibling sharing its loaded
+        scene, sensors and integrators (kept, so its kernels are counted once)."""
+        if bool(on) == self.texel_centre:
+            return self
+        if self._sibling is None:
+            sibling = copy.copy(self)
+            sibling.texel_centre, sibling._sibling = bool(on), None
+            self._sibling = sibling
+        return self._sibling
 
     def _sensor(self, view: Shape):
         """The sensor for a shape's padded film, moved to its render camera (LRU, per padded size)."""
@@ -276,6 +297,7 @@ class Sampler:
         return self._run(integrator, key, shape(camera, width, height), spp, seed)
 
     def _render(self, name: str, view: Shape, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH) -> np.ndarray:
+        """One buffer of a jittered pass (Mitsuba's film: paths spread over each texel)."""
         return self._run(self._integrator(name, max_depth), f"{name}/{max_depth}", view, spp, seed)
 
     def _gbuffer(self, view: Shape, seed: int):
@@ -293,7 +315,8 @@ class Sampler:
         sensor = self._sensor(view)
         width, height = view.render_width, view.render_height
         index = dr.arange(mi.UInt32, width * height)
-        film = mi.Point2f((mi.Float(index % width) + 0.5) / width, (mi.Float(index // width) + 0.5) / height)
+        # the centred paths' own ray (a hair off the exact centre, which slips through triangle edges)
+        film = mi.Point2f((mi.Float(index % width) + centred.CENTRE[0]) / width, (mi.Float(index // width) + centred.CENTRE[1]) / height)
         ray, _ = sensor.sample_ray(0.0, 0.5, film, mi.Point2f(0.5, 0.5))
         si = self._mi_scene.ray_intersect(ray)
         dims = (height, width, 3)
@@ -304,8 +327,11 @@ class Sampler:
         return normal, position, view.crop(np.array(si.is_valid()).reshape(height, width))
 
     def _pass(self, view: Shape, spp: int, seed: int, max_depth: int) -> dict:
-        # Same seed and spp: albedo averages exactly the sub-pixel rays that radiance did, so their
-        # ratio is right at texture and silhouette edges.
+        if self.texel_centre and not self.variant.startswith("scalar"):  # scalar: no vectorised rays
+            return centred.render_pass(self._mi_scene, self._sensor(view), view, spp, seed, self._integrator("radiance", max_depth),
+                                       self._integrators["emission"], self._integrators["albedo"], owner=id(self),
+                                       tag=f"radiance/{max_depth}")
+        # Jittered: same seed and spp, so albedo averages exactly the sub-pixel rays that radiance did.
         return {name: self._render(name, view, spp, seed, max_depth) for name in ("radiance", "emission", "albedo")}
 
     def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0, max_depth: int | None = None) -> Sample:

@@ -5,10 +5,11 @@ from __future__ import annotations
 import json
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError
 
 from srssis import conventions
 from srssis.camera import Camera
+from srssis.render import denoise as denoising
 
 PROTOCOL = conventions.load("protocol.json")
 OPTION_RANGES = PROTOCOL["up"]["options"]["properties"]
@@ -36,6 +37,8 @@ class OptionsMessage(_Message):
     scale: float | None = Field(None, **bounds(OPTION_RANGES["scale"]))
     target_rate: float | None = Field(None, **bounds(OPTION_RANGES["target_rate"]))
     max_spp: int | None = Field(None, **bounds(OPTION_RANGES["max_spp"]))
+    denoise: Literal[tuple(denoising.methods())] | None = None  # shared/constants.json denoise.methods
+    accumulate: StrictBool | None = None  # false: the session's history is dropped
 
 
 class PingMessage(_Message):
@@ -106,5 +109,7 @@ def error_message(message: str) -> str:
     return json.dumps({"type": "error", "message": message})
 
 
-def hello_message(session: str, codec: str, bitrate: int, mode: str) -> str:
-    return json.dumps({"type": "hello", "session": session, "codec": codec, "bitrate": bitrate, "mode": mode})
+def hello_message(session: str, codec: str, bitrate: int, mode: str, denoise: str, accumulate: bool) -> str:
+    """The session's settings as it opens (denoise and accumulate: what the options message changes)."""
+    return json.dumps({"type": "hello", "session": session, "codec": codec, "bitrate": bitrate, "mode": mode,
+                       "denoise": denoise, "accumulate": accumulate})

@@ -57,6 +57,9 @@ def sample_meta(sample: Sample, mapping: codec.Mapping, scene: str) -> dict:
         "mean_irradiance": mean_irradiance(sample),
         "render_ms": round(sample.render_ms, 2),
         "variant": sample.variant,
+        "denoise": sample.denoiser,  # srssis.render.denoise: what cleaned the irradiance
+        "denoise_ms": round(sample.denoise_ms, 2),  # 0 where it is off
+        "history_spp": round(sample.history_spp, 2),  # mean paths per valid pixel behind it, accumulated history included
     }
 
 

@@ -33,7 +33,7 @@ def scene():
 
 @pytest.fixture(scope="module")
 def sampler(scene):
-    return Sampler(scene)
+    return Sampler(scene, texel_centre=False)  # what a reference renders: jittered pixel averages
 
 
 def no_render():
@@ -63,7 +63,7 @@ def test_reference_is_rendered_once_then_read_from_the_cache(cache, scene, sampl
 
 def test_reference_is_the_progressive_render_srssis_render_does(cache, scene, sampler):
     ref = reference_radiance(scene, "default", W, H, 80, seed=5, sampler=sampler)
-    direct = Sampler(scene).render_progressive(scene.poses["default"], W, H, 80, seed=5)
+    direct = Sampler(scene, texel_centre=False).render_progressive(scene.poses["default"], W, H, 80, seed=5)
     assert np.array_equal(ref, direct.radiance)
 
 

@@ -184,7 +184,7 @@ def _fold(tmp_path, floor_albedo, wall_albedo):
     b.add_mesh("floor", *quad((-1, 0, 0), (2, 0, 0), (0, 0, -1)), material=b.add_material("f", base_color=(floor_albedo,) * 3))
     b.add_mesh("wall", *quad((-1, 0, -1), (2, 0, 0), (0, 1, 0)), material=b.add_material("w", base_color=(wall_albedo,) * 3))
     b.add_directional_light("sun", np.array([0.0, -1.0, -2.0]) / math.sqrt(5), (1, 1, 1), math.pi)
-    return Sampler(_write(tmp_path, b, f"fold{floor_albedo}-{wall_albedo}"))
+    return Sampler(_write(tmp_path, b, f"fold{floor_albedo}-{wall_albedo}"), texel_centre=False)  # eq. 4 over jittered paths
 
 
 def test_no_albedo_weighting_where_a_pixel_spans_two_materials(tmp_path):

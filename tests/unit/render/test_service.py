@@ -51,20 +51,38 @@ def png_of(answer: dict) -> bytes:
 
 # --- the endpoint, with real Mitsuba at tiny sizes ------------------------------------------------
 
-def test_sample_is_what_srssis_render_writes(client, cornell_pose, tmp_path):
-    # 40 spp: two passes (32 + 8), as the CLI renders them; a non-square size and seed 3
+TIMES = ("render_ms", "denoise_ms")  # what differs between two runs of the same render
+
+
+@pytest.mark.parametrize("denoise", ["off", "oidn"])
+def test_sample_is_what_srssis_render_writes(client, cornell_pose, tmp_path, denoise):
+    # 40 spp: two passes (32 + 8), as the CLI renders them; a non-square size and seed 3; the
+    # denoiser after the last pass only, in both
     args = dict(width=20, height=12, spp=40, seed=3)
-    r = client.post("/api/sample", json=body(cornell_pose, **args))
+    r = client.post("/api/sample", json=body(cornell_pose, **args, **({"denoise": denoise} if denoise != "off" else {})))
     assert r.status_code == 200, r.text
     answer = r.json()
     proc = subprocess.run([SRSSIS, "render", "--scene", "cornell", "--pose", "default", "--width", "20", "--height", "12",
-                           "--spp", "40", "--seed", "3", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+                           "--spp", "40", "--seed", "3", *(["--denoise", denoise] if denoise != "off" else []),
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert png_of(answer) == (tmp_path / "encoded.png").read_bytes()  # byte for byte
     meta = json.loads((tmp_path / "meta.json").read_text())
-    assert set(answer["meta"]) == set(meta)
-    assert {k: v for k, v in answer["meta"].items() if k != "render_ms"} == {k: v for k, v in meta.items() if k != "render_ms"}
+    assert set(answer["meta"]) == set(meta) and meta["denoise"] == denoise
+    assert {k: v for k, v in answer["meta"].items() if k not in TIMES} == {k: v for k, v in meta.items() if k not in TIMES}
     assert answer["mean_irradiance"] == meta["mean_irradiance"]
+
+
+def test_a_denoised_sample_says_so_and_differs_from_the_raw_one(client, cornell_pose):
+    raw = client.post("/api/sample", json=body(cornell_pose, spp=4)).json()
+    r = client.post("/api/sample", json=body(cornell_pose, spp=4, denoise="oidn"))
+    assert r.status_code == 200, r.text
+    clean = r.json()
+    assert (raw["meta"]["denoise"], raw["meta"]["denoise_ms"]) == ("off", 0.0)
+    assert clean["meta"]["denoise"] == "oidn" and clean["meta"]["denoise_ms"] > 0
+    assert clean["meta"]["history_spp"] == 4.0  # a still has no history: its own paths only
+    assert png_of(clean) != png_of(raw)
+    assert client.post("/api/sample", json=body(cornell_pose, denoise="bm3d")).status_code == 422
 
 
 def test_sample_meta_and_png(client, cornell_pose):
@@ -163,7 +181,7 @@ def test_beyond_the_shared_limits_is_400(client, cornell_pose, change, needle):
 
 def test_defaults(client, cornell_pose):
     m = client.post("/api/sample", json=body(cornell_pose)).json()["meta"]
-    assert (m["spp"], m["seed"], m["max_depth"]) == (16, 0, 8)
+    assert (m["spp"], m["seed"], m["max_depth"], m["denoise"]) == (16, 0, 8, conventions.constants()["denoise"]["still_default"])
 
 
 # --- the LocalRenderer (the service's scheduling and limits: test_service_work.py) ----------------

@@ -61,3 +61,10 @@ def test_video_out_numbers_encodes_and_describes_each_frame(make_sample):
 def test_the_frame_meta_names_the_mode(make_sample, mode):
     _, text = VideoOut(FRAMERS[mode], "cornell", "vp8", bitrate=500_000, frame_rate=4.0).encode(make_sample(), POSE, 1.0, False)
     assert json.loads(text)["meta"]["mode"] == mode
+
+
+def test_the_frame_meta_has_the_denoise_time_the_history_and_the_sessions_options(make_sample):
+    out = VideoOut(FRAMERS["srssis"], "cornell", "h264", bitrate=1_500_000, frame_rate=4.0)
+    _, text = out.encode(make_sample(spp=8), POSE, 1.0, False, session={"accumulate": True})
+    meta = json.loads(text)["meta"]
+    assert (meta["denoise"], meta["denoise_ms"], meta["history_spp"], meta["accumulate"]) == ("off", 0.0, 8.0, True)

@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from srssis import conventions
 from srssis.serve import protocol
 from srssis.camera import Camera
 from srssis.serve.protocol import BadMessage, OptionsMessage, PingMessage, PoseMessage, parse_up
@@ -52,3 +53,28 @@ def test_shared_ranges_become_pydantic_bounds():
     assert protocol.bounds({"minimum": 1, "exclusiveMaximum": 2}) == {"ge": 1, "lt": 2}
     with pytest.raises(BadMessage, match="target_rate"):
         parse_up('{"type": "options", "target_rate": 0}')  # exclusiveMinimum 0 in shared/protocol.json
+
+
+def test_options_carry_denoise_and_accumulate_checked_against_the_shared_methods():
+    message = parse_up('{"type": "options", "denoise": "off", "accumulate": false}')
+    assert (message.denoise, message.accumulate, message.scale) == ("off", False, None)
+    schema = OptionsMessage.model_json_schema()["properties"]
+    assert schema["denoise"]["anyOf"][0]["enum"] == list(conventions.constants()["denoise"]["methods"])
+    assert protocol.PROTOCOL["up"]["options"]["properties"]["accumulate"] == {"type": "boolean"}
+
+
+@pytest.mark.parametrize("raw,needle", [
+    ('{"type": "options", "denoise": "bm3d"}', "denoise"),
+    ('{"type": "options", "denoise": 1}', "denoise"),
+    ('{"type": "options", "accumulate": "yes"}', "accumulate"),
+    ('{"type": "options", "accumulate": 1}', "accumulate"),  # a boolean, not a number
+])
+def test_bad_denoise_or_accumulate_is_named(raw, needle):
+    with pytest.raises(BadMessage, match=f"options: {needle}"):
+        parse_up(raw)
+
+
+def test_the_hello_names_the_sessions_denoise_and_accumulate():
+    hello = json.loads(protocol.hello_message("s1", "h264", 1_500_000, "srssis", "oidn", True))
+    assert set(hello) <= set(protocol.PROTOCOL["down"]["hello"]["properties"])
+    assert (hello["denoise"], hello["accumulate"]) == ("oidn", True)

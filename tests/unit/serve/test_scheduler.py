@@ -108,3 +108,40 @@ def test_pixel_mode_samples_at_the_display_size():
     scheduler.receive(_pose(0))
     step = scheduler.next()
     assert (step.width, step.height) == (W, H)
+
+
+@pytest.mark.parametrize("change", [{"denoise": "off"}, {"accumulate": False}])
+def test_denoise_or_accumulate_changed_renders_the_view_again(change):
+    scheduler = Scheduler(_options(max_spp=4))
+    scheduler.receive(_pose(0))
+    _render(scheduler, scheduler.next())
+    assert scheduler.next() is None  # converged
+    assert scheduler.receive(OptionsMessage(type="options", **change)) is True
+    step = scheduler.next()
+    assert isinstance(step, Render) and step.previous is None
+    assert all(getattr(scheduler.options, k) == v for k, v in change.items())
+    assert scheduler.options.scale == SCALE  # unset: unchanged
+
+
+def test_a_sample_decided_before_an_options_change_is_sent_but_not_refined():
+    scheduler = Scheduler(_options(max_spp=64))
+    scheduler.receive(_pose(0))
+    step = scheduler.next()  # rendering with denoise oidn ...
+    scheduler.receive(OptionsMessage(type="options", denoise="off"))  # ... when the client turns it off
+    spp = step.spp
+    scheduler.sent(SimpleNamespace(camera=step.camera, width=step.width, height=step.height, spp=spp), step)
+    again = scheduler.next()
+    assert again.previous is None and again.options_version == scheduler.options_version  # afresh, not refined
+    sample = SimpleNamespace(camera=again.camera, width=again.width, height=again.height, spp=again.spp)
+    scheduler.sent(sample, again)
+    assert scheduler.next().previous is sample  # decided after the change: refined
+
+
+def test_a_new_view_takes_no_more_than_max_spp_however_cheap():
+    scheduler = Scheduler(_options(max_spp=6))
+    scheduler.measured(1.0, 64, PIXELS)  # cheap: the budget is the range's top
+    scheduler.receive(_pose(0))
+    step = scheduler.next()
+    assert scheduler.budget_spp(PIXELS) == MOVING_SPP_RANGE[1] and step.spp == 6 and step.previous is None
+    _render(scheduler, step)
+    assert scheduler.next() is None  # converged at once

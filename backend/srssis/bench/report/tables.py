@@ -11,6 +11,8 @@ from typing import Any
 
 from srssis.bench.report.markdown import (MISSING, Row, Section, captioned_table, fmt, fmt_percent, fmt_resolution,
                                           fmt_scale, fmt_signed, group_by, is_missing, key_value_table, section, unique)
+from srssis.bench.report.live_tables import FLICKER, LIVE_QUALITY, LIVE_STREAMS
+from srssis.bench.report.motion_table import MOTION
 from srssis.bench.report.quality_table import QUALITY
 from srssis.bench.rows import (ALBEDO_FOOTPRINT, ALBEDO_ONE_TAP, IRRADIANCE_STREAM, NATIVE_STREAM, SERVER_NATIVE,
                                SERVER_SAMPLE, AlbedoRow, BandwidthRow, ClientRow, ImageRow, LatencyRow, OuterRow, ServerRow)
@@ -127,6 +129,8 @@ def bandwidth_parts(rows: list[BandwidthRow], results: Mapping) -> list[str]:
 def server_frame(row: ServerRow, native: ServerRow | None) -> str:
     if row is native:
         return "native"
+    if is_missing(row.get("scale")):  # a probe at a fixed size
+        return str(row.get("method"))
     scale = fmt_scale(row.get("scale"))
     return scale if row.get("method") == SERVER_SAMPLE else f"{row.get('method')} {scale}"
 
@@ -166,7 +170,8 @@ def latency_parts(rows: list[LatencyRow], results: Mapping) -> list[str]:
 # images and notes
 
 
-IMAGE_TABLES = {None: "Reconstruction (Table 1)", "outer": "Outer filter (Table 2)"}
+IMAGE_TABLES = {None: "Reconstruction (Table 1)", "outer": "Outer filter (Table 2)", "motion": "Motion (the live loop)",
+                "live": "Reconstruction at the live spp (Table 1 at the live spp)"}
 
 
 def image_label(row: ImageRow) -> str:
@@ -190,11 +195,15 @@ def notes_section(results: Mapping) -> str:
 
 SECTIONS = [
     QUALITY,
+    LIVE_QUALITY,
+    FLICKER,
     Section("Texture filtering — the client's albedo against the reference's", "albedo", albedo_parts),
     Section("Table 2 — outer filter", "outer", outer_parts),
     Section("Table 3 — client cost", "client", client_parts),
     Section("Table 4 — network bandwidth", "bandwidth", bandwidth_parts),
     Section("Table 5 — server cost", "server", server_parts),
+    LIVE_STREAMS,
     Section("Latency", "latency", latency_parts),
+    MOTION,
     Section("Images", "images", images_parts, keep=lambda r: r.get("path")),
 ]

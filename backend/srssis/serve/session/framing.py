@@ -23,6 +23,7 @@ class IrradianceFramer:
     frame's own self-adaptive Imax (eq. 9–10); the client super-resolves it."""
 
     mode = "srssis"
+    streams_irradiance = True  # what a session's denoise and accumulate options act on
 
     def sample_size(self, width: int, height: int, scale: float) -> tuple[int, int]:
         return max(1, math.ceil(width / scale)), max(1, math.ceil(height / scale))
@@ -37,6 +38,7 @@ class RadianceFramer:
     and sRGB encoded as the client would show it, displayed as it is."""
 
     mode = "pixel"
+    streams_irradiance = False  # radiance as it is: nothing to denoise or accumulate
 
     def sample_size(self, width: int, height: int, scale: float) -> tuple[int, int]:
         return width, height
@@ -59,11 +61,15 @@ class VideoOut:
         self.seq = 0  # the number the next frame carries
         self.sent_images: dict[int, np.ndarray] = {}
 
-    def encode(self, sample, pose: protocol.PoseMessage, render_ms: float, converged: bool) -> tuple[list, str]:
-        """The next frame's packets and the frame message that describes it (sent first)."""
+    def encode(self, sample, pose: protocol.PoseMessage, render_ms: float, converged: bool,
+               session: dict | None = None) -> tuple[list, str]:
+        """The next frame's packets and the frame message that describes it (sent first); `session`:
+        the session's options of the moment, added to the frame's metadata (accumulate)."""
         image, meta = self.framer.frame(sample, self.scene)
-        # render_ms: this frame's own render (a refined sample's meta would sum every pass)
-        meta = {**meta, "mode": self.framer.mode, "render_ms": round(render_ms, 2), "total_render_ms": meta["render_ms"]}
+        # render_ms: this frame's own render (a refined sample's meta would sum every pass);
+        # denoise_ms and history_spp (sample_meta) are this frame's own too
+        meta = {**meta, **(session or {}), "mode": self.framer.mode, "render_ms": round(render_ms, 2),
+                "total_render_ms": meta["render_ms"]}
         seq = self.seq
         self.sent_images[seq] = image
         self.sent_images.pop(seq - SENT_IMAGES_KEPT, None)

@@ -15,6 +15,7 @@ from typing import Callable
 
 import numpy as np
 
+from srssis.render import denoise as denoising
 from srssis.render.accumulate import History
 from srssis.render.sampler import spp_within
 from srssis.render.service import SampleJob
@@ -82,7 +83,8 @@ class LiveSession:
     # --- messages -----------------------------------------------------------------------------
     def _hello(self) -> None:
         self.watchdog.opened()
-        self.peer.send(protocol.hello_message(self.id, self.options.codec, self.video.encoder.bitrate, self.options.mode))
+        o = self.options
+        self.peer.send(protocol.hello_message(self.id, o.codec, self.video.encoder.bitrate, o.mode, o.denoise, o.accumulate))
 
     def receive(self, raw) -> None:
         """One message from the client, as it came off the channel. It never raises (it runs inside
@@ -100,6 +102,8 @@ class LiveSession:
                 self.watchdog.heard(pose=True)
             if self.scheduler.receive(message):
                 self._wake.set()
+            if isinstance(message, protocol.OptionsMessage) and not self.options.accumulate:
+                self.history = None  # accumulation off: what was accumulated so far is dropped
         except Exception:  # a bug of ours: still one message, not the session
             log.exception("session %s: a message could not be handled", self.id)
             self._reject("the server could not handle this message")
@@ -114,6 +118,11 @@ class LiveSession:
         self._wake.set()
 
     # --- sampling -----------------------------------------------------------------------------
+    @property
+    def _accumulating(self) -> bool:
+        """Whether samples accumulate onto the last one (only irradiance does: not pixel mode)."""
+        return self.options.accumulate and self.options.framer.streams_irradiance
+
     async def _run(self) -> None:
         loop = asyncio.get_running_loop()
         try:
@@ -131,10 +140,11 @@ class LiveSession:
                 sample = await self._render(step) if isinstance(step, Render) else step.sample
                 if self.closed:
                     continue
-                self.scheduler.sent(sample)
-                self.history = History.of(sample) if self.options.accumulate else None
+                self.scheduler.sent(sample, step)
+                self.history = History.of(sample) if self._accumulating else None
                 packets, text = await loop.run_in_executor(ENCODING, self.video.encode, sample, step.pose,
-                                                           self.scheduler.last_render_ms, self.scheduler.converged(sample))
+                                                           self.scheduler.last_render_ms, self.scheduler.converged(sample),
+                                                           {"accumulate": self._accumulating})
                 self.peer.send(text)  # the metadata first: the frame it describes follows on the track
                 self.peer.push(packets)
                 self.video.sent()
@@ -152,10 +162,11 @@ class LiveSession:
         costs more than one pass of render work (PASS_COST path samples, at least 1 spp)."""
         pixels = step.width * step.height
         spp = min(step.spp, spp_within(pixels))
+        denoise = self.options.denoise if self.options.framer.streams_irradiance else denoising.OFF
         job = SampleJob(scene_path=self.options.scene_path, camera=step.camera, width=step.width, height=step.height,
-                        spp=spp, seed=self.video.seq, denoise=self.options.denoise)
+                        spp=spp, seed=self.video.seq, denoise=denoise)
         t0 = time.perf_counter()
-        history = self.history if step.previous is None and self.options.accumulate else None
+        history = self.history if step.previous is None and self._accumulating else None
         sample = await self.service.sample(job, previous=step.previous, owner=self.id, history=history)
         self.scheduler.measured(1000 * (time.perf_counter() - t0), spp, pixels)
         return sample

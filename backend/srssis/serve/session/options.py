@@ -39,7 +39,8 @@ class SessionRequest(BaseModel):
 
 class SessionOptions(SessionRequest):
     """A session's options: the request's fields and the file its scene name resolved to. The
-    options message changes scale, target_rate and max_spp; each change is validated again."""
+    options message changes scale, target_rate, max_spp, denoise and accumulate (scheduler.py
+    CHANGEABLE_OPTIONS); each change is validated again."""
 
     model_config = ConfigDict(validate_assignment=True)
     scene_path: str

@@ -4,12 +4,13 @@ render next, at what spp, whether to refine the last sample or start afresh, and
 - Poses are coalesced: only the latest (highest `seq`) matters.
 - A new view (pose, sample size) is rendered with the spp that one frame can afford at the
   session's `target_rate`, from the measured cost per path (`FIRST_SPP` before any measure),
-  clamped to `MOVING_SPP_RANGE`.
+  clamped to `MOVING_SPP_RANGE` and to `max_spp`.
 - A resting view is refined in steps of that same budget up to `max_spp`, never beyond, so a new
   pose waits at most one frame's budget; once refined to `max_spp` it has converged and nothing
   more is sent, except the last frame again when the encoder's next frame must be a keyframe (a
   keyframe request at rest: the client needs a decodable frame).
-- Options (scale, rate, max_spp) changed by the client start the view afresh.
+- Options (scale, rate, max_spp, denoise, accumulate) changed by the client start the view
+  afresh; a sample whose render began before the change is sent, but not refined.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from srssis.serve.protocol import OptionsMessage, PoseMessage
 
 MOVING_SPP_RANGE = (1, 64)
 FIRST_SPP = 4  # before the first render has been measured
-CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp")
+CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate")
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,7 @@ class Render:
     height: int
     spp: int
     previous: object | None = None
+    options_version: int = 0  # the scheduler's options_version when it decided this
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,7 @@ class Scheduler:
         self.sample = None  # the last sample sent (camera, width, height, spp)
         self.cost_ms_per_path: float | None = None
         self.last_render_ms = 0.0
+        self.options_version = 0  # counts the options messages taken
 
     # --- what the client says ------------------------------------------------------------------
     def receive(self, message) -> bool:
@@ -73,6 +76,7 @@ class Scheduler:
                 if value is not None:
                     setattr(self.options, key, value)
             self.sample = None
+            self.options_version += 1
             return True
         return False  # a ping: the client is alive, nothing to render
 
@@ -112,9 +116,12 @@ class Scheduler:
             return Resend(pose, last) if keyframe_due else None
         spp = self.budget_spp(width * height)
         if same_view:
-            return Render(pose, camera, width, height, min(spp, self.options.max_spp - last.spp), previous=last)
-        return Render(pose, camera, width, height, spp)
+            return Render(pose, camera, width, height, min(spp, self.options.max_spp - last.spp), previous=last,
+                          options_version=self.options_version)
+        return Render(pose, camera, width, height, min(spp, self.options.max_spp), options_version=self.options_version)
 
-    def sent(self, sample) -> None:
-        """`sample` went out: the next decision refines it (or moves on from it)."""
-        self.sample = sample
+    def sent(self, sample, step: Render | Resend | None = None) -> None:
+        """`sample` went out: the next decision refines it (or moves on from it). One rendered for a
+        Render decided before the options last changed is not refined: the view starts afresh."""
+        stale = isinstance(step, Render) and step.options_version != self.options_version
+        self.sample = None if stale else sample

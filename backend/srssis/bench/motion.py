@@ -1,0 +1,238 @@
+"""The motion table: the live loop simulated, deterministically, along a scene's bench camera path.
+
+The display runs at `fps`; the server starts a sample every 1 / rate seconds (sample k at
+t_k = k / rate), at the pose the client last sent (the display frame of t_k), rendered at the
+live spp, and it arrives `latency` seconds later. Each display frame (time t = i / fps) is drawn
+at its own pose by the client's shader in Chromium from what has arrived by then, as the live
+client does: the newest sample and the one before it, blended by eq. 11's
+alpha = min((t − arrival of the newest) · rate, 1) (the client's smoothed sample interval is
+1 / rate when samples come at that rate). Every sample goes through the live encoder as one stream
+at the sample rate (a keyframe first, then as the encoder decides).
+
+Methods, at each magnification:
+- srssis: raw samples (no denoising, no accumulation);
+- srssis denoised: each sample denoised (OIDN), alone;
+- srssis denoised + accumulated: each sample accumulated onto the previous one's History (as a
+  live session does) and denoised;
+- pixel streaming: native full-resolution radiance at the live spp, rendered at the pose of its
+  start time, same rate and latency, shown unchanged from its arrival until the next (the live
+  client's pixel mode): its lag is its real cost.
+
+K display frames, evenly spread from the first arrival to the path's end, are judged against
+their own converged references. A display pixel is "seen" when its surface point is visible in
+the newest sample it was drawn from (srssis.twin.superres.seen_by_sample: reprojection with a
+depth test, as Table 2's); for pixel streaming, in the frame it shows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from srssis.bench.client import sample_message
+from srssis.bench.metrics import psnr, psnr_from_mse
+from srssis.bench.quality import View, adequate_reference, sample_frame, show_samples, view_buffers
+from srssis.bench.rows import MotionRow
+from srssis.bench.video import transmit
+from srssis.camera import Camera
+from srssis.render import denoise
+from srssis.render.accumulate import History
+from srssis.render.jobs import SampleJob
+from srssis.render.sampler import Sample, Sampler
+from srssis.render.service import LocalRenderer
+from srssis.stream.display import to_display
+from srssis.stream.sample_io import encode_sample
+from srssis.twin.superres import SampleFrame, seen_by_sample
+
+RAW, DENOISED, ACCUMULATED = "srssis", "srssis denoised", "srssis denoised + accumulated"
+PIXEL = "pixel streaming"
+SRSSIS_METHODS = {RAW: (denoise.OFF, False), DENOISED: (denoise.OIDN, False), ACCUMULATED: (denoise.OIDN, True)}
+EPS = 1e-9  # times are sums of fractions: a sample due exactly at a frame's time is there
+
+
+# --- the timeline (pure) -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Shown:
+    """What display frame `frame` (time `time`, s) shows: the newest sample arrived by then and the
+    one before it (None where there is none), and the client's weight of the newer (eq. 11)."""
+
+    frame: int
+    time: float
+    newer: int | None
+    older: int | None
+    alpha: float
+
+
+def sample_start(k: int, rate: float) -> float:
+    return k / rate
+
+
+def arrival(k: int, rate: float, latency: float) -> float:
+    return k / rate + latency
+
+
+def pose_frame(k: int, rate: float, fps: float) -> int:
+    """The display frame whose pose the server has when it starts sample k: the last one drawn by t_k."""
+    return math.floor(sample_start(k, rate) * fps + EPS)
+
+
+def shown_at(frame: int, fps: float, rate: float, latency: float) -> Shown:
+    t = frame / fps
+    newest = math.floor((t - latency) * rate + EPS)
+    if newest < 0:
+        return Shown(frame, t, None, None, 1.0)
+    older = newest - 1 if newest >= 1 else None
+    alpha = 1.0 if older is None else min(max((t - arrival(newest, rate, latency)) * rate, 0.0), 1.0)
+    return Shown(frame, t, newest, older, alpha)
+
+
+def judged_frames(frames: int, fps: float, rate: float, latency: float, count: int) -> list[int]:
+    """`count` display frames (of `frames`) evenly spread from the first one drawn after the first
+    sample arrived to the last; fewer where the path is too short to hold them apart."""
+    first = math.ceil(arrival(0, rate, latency) * fps - EPS)
+    if first > frames - 1 or count < 1:
+        return []
+    picks = np.rint(np.linspace(first, frames - 1, count)).astype(int) if count > 1 else np.array([first])
+    return sorted({int(i) for i in picks})
+
+
+def timeline(frames: int, fps: float, rate: float, latency: float, count: int) -> list[Shown]:
+    if rate <= 0 or fps <= 0 or latency < 0:
+        raise ValueError(f"rate and fps must be > 0 and latency ≥ 0 (rate {rate}, fps {fps}, latency {latency})")
+    return [shown_at(i, fps, rate, latency) for i in judged_frames(frames, fps, rate, latency, count)]
+
+
+# --- seen and unseen pixels ----------------------------------------------------------------------
+
+def geometry_frame(sample: Sample) -> SampleFrame:
+    """A sample's camera and G-buffer as the twin takes them (rows up), without its irradiance."""
+    gbuffer = np.concatenate([sample.normal, sample.depth[..., None]], axis=-1)
+    return SampleFrame(camera=sample.camera, irradiance=np.zeros((sample.height, sample.width, 3)),
+                       gbuffer=np.flipud(gbuffer).astype(np.float32), mean_irradiance=np.zeros(3))
+
+
+def seen_masks(buffers, frame: SampleFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(covered, seen) display pixels, row 0 at the top: seen ⊂ covered."""
+    covered = np.flipud(buffers.covered)
+    return covered, covered & np.flipud(seen_by_sample(buffers, frame))
+
+
+@dataclass
+class Tally:
+    """Squared errors pooled over frames, for one method: all, seen and unseen pixels."""
+
+    psnrs: list[float]
+    sums: np.ndarray  # seen, unseen squared-error sums
+    counts: np.ndarray  # seen, unseen, covered pixel counts
+
+    @classmethod
+    def empty(cls) -> "Tally":
+        return cls([], np.zeros(2), np.zeros(3))
+
+    def add(self, image: np.ndarray, ref: np.ndarray, covered: np.ndarray, seen: np.ndarray) -> None:
+        self.psnrs.append(psnr(image, ref))
+        err = np.mean((np.asarray(image, np.float64) - ref) ** 2, axis=-1)
+        unseen = covered & ~seen
+        self.sums += [err[seen].sum(), err[unseen].sum()]
+        self.counts += [seen.sum(), unseen.sum(), covered.sum()]
+
+    def pooled(self, which: int) -> float:
+        return psnr_from_mse(self.sums[which] / self.counts[which]) if self.counts[which] else math.nan
+
+
+# --- the simulation ------------------------------------------------------------------------------
+
+def _size(width: int, height: int, scale: float) -> tuple[int, int]:
+    return max(1, math.ceil(width / scale)), max(1, math.ceil(height / scale))
+
+
+def srssis_streams(sampler: Sampler, view: View, poses: list[Camera], scale: float, spp: int, seed: int, rate: float,
+                   codec_name: str) -> dict[str, tuple[list[Sample], list[dict]]]:
+    """Every srssis method's samples along the poses, as the live session renders them (through
+    the render service's LocalRenderer), and their messages as the client receives them."""
+    renderer = LocalRenderer(sampler_factory=lambda _: sampler)
+    w, h = _size(view.width, view.height, scale)
+    streams = {}
+    for method, (denoiser, accumulate) in SRSSIS_METHODS.items():
+        samples: list[Sample] = []
+        for k, pose in enumerate(poses):
+            job = SampleJob(scene_path=str(view.path), camera=pose.with_aspect(w / h), width=w, height=h, spp=spp,
+                            seed=seed + k, denoise=denoiser)
+            history = History.of(samples[-1]) if accumulate and samples else None
+            samples.append(renderer.sample(job, history=history))
+        sent = transmit([encode_sample(s)[0] for s in samples], fps=rate, codec=codec_name)
+        streams[method] = (samples, [sample_message(s, view.scene, encoded=f) for s, f in zip(samples, sent.frames)])
+    return streams
+
+
+def pixel_stream(sampler: Sampler, view: View, poses: list[Camera], spp: int, seed: int, rate: float,
+                 codec_name: str) -> tuple[list[Sample], list[np.ndarray]]:
+    """Native radiance frames along the poses and what the client shows of each (display [0, 1])."""
+    jittered = sampler.texel_centred(False)  # a pixel stream's pixels are anti-aliased averages (as Table 1's native)
+    frames = [jittered.render(p.with_aspect(view.width / view.height), view.width, view.height, spp, seed=seed + k)
+              for k, p in enumerate(poses)]
+    sent = transmit([to_display(f.radiance) for f in frames], fps=rate, codec=codec_name)
+    return frames, [f.astype(np.float64) / 255.0 for f in sent.frames]
+
+
+def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: list[float], spp: int, rate: float,
+            latency: float, count: int, fps: float, seed: int, codec_name: str, ref_spp: int, ref_spp_max: int,
+            progress=None) -> tuple[list[MotionRow], list[tuple[str, float, dict, np.ndarray]]]:
+    """Rows for every method and magnification over `count` frames of the path `cameras` (one per
+    display frame at fps), and (title, scale, images, reference) for one frame's image grids.
+    The page must show view.scene at view's size (quality.open_view)."""
+    shown = timeline(len(cameras), fps, rate, latency, count)
+    if not shown:
+        raise ValueError(f"a {len(cameras) / fps:.2f} s path ends before the first sample arrives ({latency:g} s)")
+    poses = [cameras[pose_frame(k, rate, fps)] for k in range(max(s.newer for s in shown) + 1)]
+    streams = {scale: srssis_streams(sampler, view, poses, scale, spp, seed, rate, codec_name) for scale in scales}
+    natives, native_images = pixel_stream(sampler, view, poses, spp, seed, rate, codec_name)
+    if progress:
+        progress("samples")
+    keys = [(m, s) for s in scales for m in SRSSIS_METHODS] + [(PIXEL, 1.0)]
+    tallies = {key: Tally.empty() for key in keys}
+    refs, grids = [], []
+    for s in shown:
+        present = replace(view, pose=f"t = {s.time:.3f} s", camera=cameras[s.frame].with_aspect(view.width / view.height))
+        page.evaluate("(c) => window.srssis.setCamera(c)", present.camera.model_dump())
+        images, masks = {}, {}
+        buffers = None
+        for scale in scales:
+            page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": scale, "msaa": True, "interpolate": True})
+            for method, (samples, messages) in streams[scale].items():
+                picks = [k for k in (s.older, s.newer) if k is not None]
+                images[method, scale] = show_samples(page, view.scene, [messages[k] for k in picks], alpha=s.alpha)
+            if buffers is None:
+                buffers = view_buffers(page)  # the display's G-buffer at this pose (any scale's)
+            masks[scale] = seen_masks(buffers, geometry_frame(streams[scale][RAW][0][s.newer]))
+        images[PIXEL, 1.0] = native_images[s.newer]
+        masks[1.0] = seen_masks(buffers, geometry_frame(natives[s.newer]))
+        best = lambda ref: max(psnr(image, ref) for image in images.values())  # noqa: E731
+        ref, noise = adequate_reference(present, ref_spp, ref_spp_max, best, sampler=sampler)
+        refs.append(noise)
+        for (method, scale), image in images.items():
+            tallies[method, scale].add(image, ref, *masks[1.0 if method == PIXEL else scale])
+        if s is shown[-1]:
+            for scale in scales:
+                shown_images = {m: images[m, sc] for m, sc in images if sc in (scale, 1.0)}
+                grids.append((f"{view.scene}, moving, t = {s.time:.2f} s, ×{scale:g}", scale, shown_images, ref))
+        if progress:
+            progress(s.time)
+    lags = [s.time - pose_frame(s.newer, rate, fps) / fps for s in shown]
+    rows = []
+    for (method, scale), tally in tallies.items():
+        w, h = (view.width, view.height) if method == PIXEL else _size(view.width, view.height, scale)
+        worst = int(np.argmin(tally.psnrs))
+        rows.append(MotionRow(scene=view.scene, method=method, scale=scale, width=view.width, height=view.height,
+                              sample_width=w, sample_height=h, spp=spp, rate=rate, latency_ms=1000 * latency, fps=fps,
+                              frames=len(shown), psnr_mean=float(np.mean(tally.psnrs)), psnr_worst=tally.psnrs[worst],
+                              worst_time_s=shown[worst].time, psnr_seen=tally.pooled(0), psnr_unseen=tally.pooled(1),
+                              seen_fraction=float(tally.counts[0] / max(tally.counts[2], 1)),
+                              lag_ms=1000 * float(np.mean(lags)),
+                              frame_psnr=list(tally.psnrs), frame_times_s=[x.time for x in shown],
+                              ceiling=min(n["ceiling"] for n in refs), ref_spp=max(n["spp"] for n in refs),
+                              margin_met=all(n["margin_met"] for n in refs)))
+    return rows, grids
