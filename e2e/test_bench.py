@@ -12,13 +12,13 @@ import pytest
 from PIL import Image
 
 from srssis.bench import flicker, live, quality
-from srssis.bench.rows import (IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, SERVER_ACCUMULATE,
+from srssis.bench.rows import (NATIVE_EQUAL_TIME_DENOISED, IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, SERVER_ACCUMULATE,
                                SERVER_DENOISE, SERVER_NATIVE, SERVER_PROBE_DENOISE, SERVER_SAMPLE)
 
 from srssis.paths import ROOT
 SCALES = (2.0, 3.0, 4.0, 6.0)
 MAGNIFIED = (quality.SRSSIS, quality.NO_MSAA, quality.DENOISED, quality.DIRECT, quality.BILINEAR, quality.BICUBIC, quality.EASU)
-LIVE = (quality.SRSSIS, quality.DENOISED, quality.ACCUMULATED, quality.NATIVE_EQUAL_TIME)
+LIVE = (quality.SRSSIS, quality.DENOISED, quality.ACCUMULATED, quality.NATIVE_EQUAL_TIME, NATIVE_EQUAL_TIME_DENOISED)
 LIVE_SPP = 16
 
 
@@ -90,6 +90,8 @@ def test_table1_at_the_live_spp_has_every_method_at_every_magnification(bench, s
             assert row["sample_spp"] == LIVE_SPP and row["ref_spp"] == ref["spp"] and row["render_ms"] > 0, row
         (equal,) = _rows(results, "live_quality", scene=scene, scale=scale, method=quality.NATIVE_EQUAL_TIME)
         assert equal["spp"] == live.equal_time_spp(side * side, 96 * 96, LIVE_SPP) and equal["sample_pixels"] == 96 * 96
+        (equal_clean,) = _rows(results, "live_quality", scene=scene, scale=scale, method=NATIVE_EQUAL_TIME_DENOISED)
+        assert equal_clean["spp"] == equal["spp"] and equal_clean["denoise_ms"] > 0
         (denoised,) = _rows(results, "live_quality", scene=scene, scale=scale, method=quality.DENOISED)
         assert denoised["denoise_ms"] > 0
     for method in (quality.NATIVE, quality.NATIVE_DENOISED):

@@ -52,19 +52,45 @@ def test_connecting_ten_times_while_connected_leaves_one_session(page, server):
     _wait(lambda: _session_count(server) == 0, 15, "the last session to close")
 
 
-def test_fifty_sessions_in_a_row_each_deliver_a_frame(page, server):
-    """Every session shows a frame; nearly all within 10 s. Still open (issue 10): about 1 session
-    in 15–50 connects, the server sends, and Chromium shows no frame until the page's 15 s
-    first-frame timeout replaces it with a session that does (seen on a quiet machine too)."""
+# What Chromium's WebRTC stack and the video element say of the current session: which layer holds
+# a first frame back (packets, decoding, keyframes asked for, the video element), for a late one.
+_DIAGNOSIS = """async () => {
+  const s = window.srssis.app.live;
+  const app = window.srssis.app;
+  const out = { session: s?.session, state: s?.state, counts: s?.counts, posesSent: s?.poseSeq, channel: s?.channel?.readyState,
+    looping: app.looping, lastPose: app.lastPose !== null, errors: app.session?.errors };
+  if (s?.video) Object.assign(out, { ready: s.video.readyState, paused: s.video.paused, videoWidth: s.video.videoWidth });
+  if (s?.pc) {
+    out.connection = s.pc.connectionState;
+    (await s.pc.getStats()).forEach((x) => {
+      if (x.type === 'inbound-rtp' && x.kind === 'video') Object.assign(out, { packets: x.packetsReceived,
+        decoded: x.framesDecoded, keyframes: x.keyFramesDecoded, pli: x.pliCount, nack: x.nackCount, lost: x.packetsLost });
+    });
+  }
+  return out;
+}"""
+
+
+def test_fifty_sessions_in_a_row_each_deliver_a_frame_within_10_s(page, server):
+    """Every session shows its first frame within 10 s of connect(). Found with the diagnosis
+    below and the server's log line: in about 1 session in 40 under load, the page's first pose
+    (sent as the channel opened: posesSent 1, no error) never reached the server's handler while
+    its later pings did, so the server rendered nothing and closed it at 10 s ("no pose"); the
+    page now repeats its pose with each ping until its first frame (sources/session-controller.js)."""
     _open_page(page, server)
-    waits = []
+    waits, late = [], []
     for i in range(50):
         started = time.monotonic()
         page.evaluate("() => window.srssis.connect()")
-        shown = _wait(lambda: _frames(page) >= 1, 30, f"session {i}'s first frame (or its replacement's)")
-        waits.append(shown - started)
+        diagnosis = None
+        while _frames(page) < 1 and time.monotonic() - started < 30:
+            if diagnosis is None and time.monotonic() - started > 8:
+                diagnosis = page.evaluate(_DIAGNOSIS)
+            time.sleep(0.1)
+        waits.append(time.monotonic() - started)
+        if waits[-1] > 10:
+            late.append((i, round(waits[-1], 1), diagnosis))
     page.evaluate("() => window.srssis.disconnect()")
     _wait(lambda: _session_count(server) == 0, 15, "every session to close")
-    late = [round(w, 1) for w in waits if w > 10]
-    print(f"first frame after connect(): median {sorted(waits)[25]:.2f} s, worst {max(waits):.2f} s, over 10 s: {late}")
-    assert len(late) <= 3, late
+    print(f"first frame after connect(): median {sorted(waits)[25]:.2f} s, worst {max(waits):.2f} s")
+    assert not late, json.dumps(late)

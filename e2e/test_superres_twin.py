@@ -1,6 +1,8 @@
 """The shader against its NumPy twin (srssis.twin.superres) on fixed inputs: a textured scene, two
 real Mitsuba samples from two cameras, and a present camera that moved past both."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -13,7 +15,7 @@ from srssis.scene.gltf import load_gltf
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
 from srssis.twin.footprint import surface_buffers
-from srssis.twin.superres import INNER, OUTER, Params, SampleFrame, ViewBuffers, blend_samples
+from srssis.twin.superres import INNER, OUTER, Params, SampleFrame, ViewBuffers, blend_samples, filter_sample
 
 W, H, SCALE = 160, 120, 2
 SCENE = "room"
@@ -131,3 +133,43 @@ def test_albedo_and_filter_views(loaded):
     assert (nearest.min(-1) <= 1).all()
     assert set(np.unique(nearest.argmin(-1))) >= {0, 1, 2}  # inner, outer and none all occur here
     page.evaluate("() => window.srssis.setOptions({view: 'final'})")
+
+
+@pytest.mark.parametrize("alpha,interpolate", [(1.0, True), (0.4, True), (0.4, False)])
+def test_skipped_work_changes_no_pixel(loaded, alpha, interpolate):
+    """The conditional path (the older sample only where it is used, the outer ring stopped once it
+    can no longer outweigh the inner window; the depth pre-pass) against the always-on path
+    (conditional off, no pre-pass) on the same fixed inputs: the same image, the same irradiance."""
+    page = loaded
+    shown = {}
+    for fast in (True, False):
+        page.evaluate("(o) => window.srssis.setOptions(o)", {"outer": True, "interpolate": interpolate, "alpha": alpha, "view": "final",
+                                                            "conditional": fast, "prepass": fast})
+        page.evaluate("() => window.srssis.renderFrame()")
+        shown[fast] = read_pixels(page)[..., :3], read_buffer(page, "irradiance")[..., :3]
+    page.evaluate("() => window.srssis.setOptions({conditional: true, prepass: true})")
+    (fast_image, fast_irr), (full_image, full_irr) = shown[True], shown[False]
+    assert fast_irr.max() > 0
+    np.testing.assert_array_equal(fast_image, full_image)
+    # mix(i0, i1, 1) as i0 + (i1 - i0) may round i1 by an ulp of i0
+    np.testing.assert_allclose(fast_irr, full_irr, rtol=1e-6, atol=1e-6 * full_irr.max())
+
+
+def test_the_conditional_work_is_skipped_on_real_samples(loaded):
+    """How much the twin's conditional path skips on these real samples (and that it gives the
+    always-on result there too): the ring's taps per pixel and the older sample's share."""
+    page = loaded
+    options = page.evaluate("() => window.srssis.setOptions({outer: true, interpolate: true, alpha: 1})")
+    position, normal = (read_buffer(page, n) for n in ("position", "normal"))
+    params = Params.from_dict(options)
+    flat = np.zeros(position.shape[:2] + (3,))
+    view = ViewBuffers(position=position[..., :3], normal=normal[..., :3], albedo=flat + 0.5, emissive=flat, covered=position[..., 3] > 0.5)
+    ring, blend = {}, {}
+    _, cls = filter_sample(view, _frame(page, "newer"), SCALE, params, stats=ring)
+    colour = blend_samples(view, _frame(page, "older"), _frame(page, "newer"), SCALE, params, stats=blend)[0]
+    full = blend_samples(view, _frame(page, "older"), _frame(page, "newer"), SCALE, replace(params, conditional=False))[0]
+    np.testing.assert_array_equal(colour, full)
+    taps = ring["ring_taps"]
+    print(f"ring taps per pixel {taps.mean():.2f} of 16 (all 16 on {(taps == 16).mean():.3f}, outer {(cls == OUTER).mean():.3f}); "
+          f"older sample on {blend['older_fraction']:.3f} of pixels")
+    assert taps.mean() < 8 and blend["older_fraction"] < 0.2

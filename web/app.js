@@ -2,8 +2,9 @@
 // a frame drawn whenever something changed. web/main.js makes the App and defines window.srssis;
 // the passes are web/pipeline.js's, the sample sources web/sources/'s.
 import * as THREE from 'three';
-import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { cameraKey, cameraState, framingPose, setViewCamera, targetAhead } from './camera.js';
+import { cameraKey, cameraState, setViewCamera, targetAhead } from './camera.js';
+import { viewFromBounds } from './first-view.js';
+import { Navigation } from './navigation.js';
 import { defaultPose } from './scene.js';
 import { textureFromEncoded } from './samples.js';
 import { createPipeline, createRenderer, sampleSize } from './pipeline.js';
@@ -14,43 +15,46 @@ import { SessionController } from './sources/session-controller.js';
 import { ViewStats } from './stats.js';
 import { createUi } from './ui.js';
 
-// Options the running live session takes from the page at once (the "options" message); the others
-// (mode, codec, rate, ...) apply to the next session.
-const LIVE_OPTIONS = ['denoise', 'accumulate'];
+// Options the running live session takes from the page at once (the "options" message), by the
+// page's name and the message's; mode and codec need a new session (the panel's reconnect).
+const LIVE_OPTIONS = { scale: 'scale', targetRate: 'target_rate', maxSpp: 'max_spp', denoise: 'denoise', accumulate: 'accumulate' };
 
 export class App {
   // What main.js loaded: shared/constants.json, shared/protocol.json, the page's options, the
   // pipeline's shaders, the scene (loadScene's), and the canvas.
-  init({ constants, protocol, options, shaders, loaded, canvas }) {
-    Object.assign(this, { constants, protocol, options, loaded, canvas, scene: loaded.scene });
+  init({ constants, protocol, options, shaders, loaded, canvas, status }) {
+    Object.assign(this, { constants, protocol, options, loaded, canvas, status, scene: loaded.scene });
     this.renderer = createRenderer(this.canvas);
     this.camera = new THREE.PerspectiveCamera();
     this.pipeline = createPipeline({ renderer: this.renderer, scene: loaded, shaders, constants });
     this.samples = this.pipeline.samples;
     this.still = new StillSampleSource(this.options.scene);
     this.session = new SessionController({ protocol, open: (handlers) => this.openSession(handlers), onFrame: (t, m) => this.onLiveFrame(t, m),
-      onOpen: () => { this.lastPose = null; this.syncLiveOptions(); this.sendPose(); this.loop(); }, onError: (e) => this.setStatus(`live: ${e.message}`) });
+      onOpen: () => { this.lastPose = null; this.syncLiveOptions(); this.sendPose(); this.loop(); }, onError: (e) => this.setStatus(`live: ${e.message}`),
+      onEvent: (name, detail) => this.onSessionEvent(name, detail) });
     this.viewStats = new ViewStats();
     Object.assign(this, { pixelFrame: null, reference: null, lastPose: null, lastFrameMessage: undefined, looping: false, dirty: false, drawnCameraKey: null, pending: null, ui: null });
     this.resize();
-    this.controls = new OrbitControls(this.camera, this.canvas);
-    // after the controls: their constructor turns the camera toward their target, the origin
-    this.setCamera(defaultPose(loaded) || framingPose(this.scene));
+    const size = new THREE.Box3().setFromObject(this.scene).getSize(new THREE.Vector3()).length();
+    this.controls = new Navigation(this.camera, this.canvas, { frame: () => this.frameScene(), speed: THREE.MathUtils.clamp(size / 6, 0.5, 20) });
+    // after the controls: their constructor turns the camera toward their target, the origin.
+    // The scene's first camera ("default" where one is so named), else a view from its bounds.
+    this.setCamera(defaultPose(loaded) || viewFromBounds(this.scene));
     this.controls.addEventListener('change', () => this.requestFrame());
-    this.controls.addEventListener('end', () => this.options.auto && this.requestSample().catch((e) => this.setStatus(`still: ${e.message}`)));
+    this.controls.addEventListener('end', () => this.options.auto && this.options.source === 'still' && this.requestSample().catch((e) => this.setStatus(`still: ${e.message}`)));
     addEventListener('resize', () => { this.resize(); this.requestFrame(); });
     this.pipeline.setOptions(this.options);
     if (this.options.ui) this.ui = createUi(this);
     if (this.options.auto) {
       if (this.options.source === 'live') this.connect().catch((e) => this.setStatus(`live: ${e.message}`));
       else this.requestSample().catch((e) => this.setStatus(`still: ${e.message}`));
-    }
+    } else this.status.set('idle', `${this.options.scene} loaded; no samples until asked (auto=0)`);
     this.requestFrame();
   }
 
   // what the view loop measures, and the live session's counters
   get stats() {
-    return { ...this.viewStats?.values, ...this.session?.stats };
+    return { ...this.viewStats?.values, ...this.session?.stats, framesDrawn: this.pipeline?.framesDrawn ?? 0 }; // framesDrawn: canvas frames so far
   }
 
   get live() {
@@ -58,16 +62,34 @@ export class App {
   }
 
   setStatus(text) {
-    document.getElementById('status').textContent = text;
+    this.status.error(text);
+  }
+
+  // The view from the scene's bounds (first-view.js): inside a closed room, else all of it in view.
+  frameScene() {
+    this.setCamera(viewFromBounds(this.scene));
   }
 
   connect(options = {}) {
     Object.assign(this.options, options);
+    this.ui?.refresh();
     return this.session.connect();
+  }
+
+  // The live session's steps in words (status.js); the session's hello says what it really uses.
+  onSessionEvent(name, detail) {
+    if (name === 'hello') {
+      const { mode, codec } = detail.message;
+      const differs = (mode && mode !== this.options.mode) || (codec && codec !== this.options.codec);
+      if (differs) this.setOptions({ ...(mode && { mode }), ...(codec && { codec }) });
+      return;
+    }
+    this.status.session(name, detail, this.options);
   }
 
   disconnect() {
     this.session.disconnect();
+    this.status.session('closed', {}, this.options);
   }
 
   // A new session's source, with the options and canvas size of the moment.
@@ -75,27 +97,30 @@ export class App {
     const [width, height] = this.size();
     this.samples.clear();
     this.pixelFrame = null;
-    this.viewStats.values.latencyMs = null;
-    this.liveSettings = Object.fromEntries(LIVE_OPTIONS.map((k) => [k, this.options[k]])); // what it opens with
+    this.viewStats.reset(this.options.mode === 'pixel');
+    this.liveSettings = Object.fromEntries(Object.keys(LIVE_OPTIONS).map((k) => [k, this.options[k]])); // what it opens with
     const { codePass } = this.pipeline; // scene, mode, codec, scale, targetRate, maxSpp, denoise, accumulate: from the options
     return new LiveSampleSource({ ...this.options, width, height, protocol: this.protocol, codePass, renderer: this.renderer, ...handlers });
   }
 
-  // The running session's denoise and accumulate made the options' (an options message for those
-  // that differ from what it was opened with or last sent); a new session opens with them anyway.
+  // The running session's LIVE_OPTIONS made the page's (an options message for those that differ
+  // from what it was opened with or last sent); a new session opens with them anyway.
   syncLiveOptions() {
     const given = this.liveSettings;
-    const changed = given ? LIVE_OPTIONS.filter((k) => this.options[k] !== given[k]) : [];
-    const message = Object.fromEntries(changed.map((k) => [k, this.options[k]]));
-    if (changed.length && this.live?.sendOptions(message)) Object.assign(given, message);
+    const changed = given ? Object.keys(LIVE_OPTIONS).filter((k) => this.options[k] !== given[k]) : [];
+    const message = Object.fromEntries(changed.map((k) => [LIVE_OPTIONS[k], this.options[k]]));
+    if (changed.length && this.live?.sendOptions(message)) changed.forEach((k) => { given[k] = this.options[k]; });
   }
 
   // A frame whose own code named its metadata.
   onLiveFrame(texture, message) {
     const pixel = this.options.mode === 'pixel';
-    if (pixel) this.pixelFrame = { texture, meta: message.meta, arrival: performance.now() };
-    const frame = pixel ? null : this.pipeline.pushTexture(texture, message.meta);
+    const arrival = performance.now();
+    const interval = pixel && this.pixelFrame ? arrival - this.pixelFrame.arrival : undefined; // between pixel frames
+    if (pixel) this.pixelFrame = { texture, meta: message.meta, arrival };
+    const frame = pixel ? { interval } : this.pipeline.pushTexture(texture, message.meta);
     this.viewStats.liveFrame(message, frame?.interval);
+    this.status.frame(message.meta, this.liveSettings?.maxSpp ?? this.options.maxSpp, message.converged, pixel);
     this.lastFrameMessage = message;
     this.dirty = true;
     this.requestFrame();
@@ -176,25 +201,30 @@ export class App {
   async loadSample(sample) {
     const frame = await this.pipeline.loadSample(sample);
     this.viewStats.sample(frame.meta, this.samples.received);
+    if (!this.live) this.status.set('still', `still sample: ${frame.meta.spp} spp, ${frame.meta.width}×${frame.meta.height}`);
     this.requestFrame();
     return frame.meta;
   }
 
   async setReference(url) {
     this.reference = url ? await textureFromEncoded(url) : null;
+    this.ui?.refresh();
     this.requestFrame();
   }
 
   draw() {
     const t0 = performance.now();
     if (this.options.mode === 'pixel' && this.live) {
+      // until its first frame, nothing: not the view before it (black, the status line says why)
       if (this.pixelFrame) this.pipeline.drawPixels(this.pixelFrame);
-      this.viewStats.drawn(performance.now() - t0);
+      else { this.renderer.setRenderTarget(null); this.renderer.setClearColor(0x000000, 1); this.renderer.clear(); }
+      this.viewStats.drawn(performance.now() - t0, { newer: this.pixelFrame, size: this.pixelFrame ? [this.pixelFrame.meta.width, this.pixelFrame.meta.height] : [0, 0] });
     } else {
       const alpha = this.interpolationAlpha();
       this.drawnCameraKey = cameraKey(this.camera);
       this.dirty = false;
-      this.pipeline.drawFinal({ camera: this.camera, view: this.options.view, alpha, reference: this.reference });
+      const view = this.options.view === 'error' && !this.reference ? 'final' : this.options.view; // error: needs a reference
+      this.pipeline.drawFinal({ camera: this.camera, view, alpha, reference: this.reference });
       this.viewStats.drawn(performance.now() - t0, { newer: this.samples.newer, size: this.size() });
     }
     this.ui?.update(this.stats);

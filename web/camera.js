@@ -50,16 +50,6 @@ export function setViewCamera(camera, state, width, height) {
   return camera;
 }
 
-// A pose that frames an object from +z (for scenes without a pose of their own).
-export function framingPose(object) {
-  const box = new THREE.Box3().setFromObject(object);
-  const c = box.getCenter(new THREE.Vector3());
-  const cam = new THREE.PerspectiveCamera(50, 1, 0.05, 1000);
-  cam.position.copy(c).add(new THREE.Vector3(0, 0, box.getSize(new THREE.Vector3()).length()));
-  cam.lookAt(c);
-  return cameraState(cam);
-}
-
 // A point `distance` ahead of the camera (an orbit target that keeps the camera's view).
 export function targetAhead(camera, distance = 3) {
   const forward = new THREE.Vector3(0, 0, -1).applyQuaternion(camera.quaternion);

@@ -1,6 +1,9 @@
 // Scene inspector page: loads /scenes/NAME.glb (?scene=NAME) and exposes what it found as
-// window.srssisInspect for tests and scripts.
+// window.srssisInspect for tests and scripts. Lit by three.js (a hemisphere and an ambient light
+// besides the scene's punctual ones), not path traced.
+import * as THREE from 'three';
 import { loadScene, previewRenderer } from './scene.js';
+import { viewFromBounds } from './first-view.js';
 import { cameraFromState, projectToWindow } from './camera.js';
 
 const params = new URLSearchParams(location.search);
@@ -10,7 +13,10 @@ const status = document.getElementById('status');
 
 async function main() {
   const { scene, poses, info } = await loadScene(`/scenes/${encodeURIComponent(name)}.glb`);
-  const pose = poses.default || Object.values(poses)[0];
+  // three.js cannot light with an emissive surface (the area lights of cornell and room): a sky
+  // and ambient light show every surface's colour (the scene's own punctual lights add to them)
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x444444, 1.2), new THREE.AmbientLight(0xffffff, 0.4));
+  const pose = poses.default || Object.values(poses)[0] || viewFromBounds(scene);
   const renderer = previewRenderer(document.getElementById('view'), size, size);
   if (pose) renderer.render(scene, cameraFromState({ ...pose, aspect: 1 }));
   document.getElementById('info').textContent = JSON.stringify({ scene: name, ...info, poses: Object.keys(poses) }, null, 2);

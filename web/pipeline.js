@@ -2,6 +2,7 @@
 // the passes, the store of the two latest samples, and the final draw.
 //   a sample in:   encoded 8-bit texture --DecodePass--> float irradiance (one target per slot)
 //                  the scene from the sample's camera --SampleGBufferPass--> normal + view depth
+//                  both --SamplePackPass--> one RGBA32UI texel, in the slot's layer of one array
 //   a frame out:   the scene --SuperResolutionPass (MSAA)--> colour --PresentPass--> canvas
 //   live video:    CodeReadPass reads each frame's sequence code; PixelStreamPass shows a pixel frame
 // A new pass: list its GLSL in `static shaders` (a full-screen one extends FullscreenPass and names
@@ -12,11 +13,12 @@ import { SampleStore } from './samples.js';
 import { readCanvas, readTargetFloats, toBase64 } from './readback.js';
 import { DecodePass } from './passes/DecodePass.js';
 import { SampleGBufferPass } from './passes/SampleGBufferPass.js';
+import { SamplePackPass } from './passes/SamplePackPass.js';
 import { OUTPUT, SuperResolutionPass } from './passes/SuperResolutionPass.js';
 import { PresentPass, VIEW } from './passes/PresentPass.js';
 import { CodeReadPass, PixelStreamPass } from './passes/StreamPasses.js';
 
-export const PASSES = [DecodePass, SampleGBufferPass, SuperResolutionPass, PresentPass, CodeReadPass, PixelStreamPass];
+export const PASSES = [DecodePass, SampleGBufferPass, SamplePackPass, SuperResolutionPass, PresentPass, CodeReadPass, PixelStreamPass];
 export const SHADERS = [...new Set(PASSES.flatMap((pass) => pass.shaders))]; // for loadShaders
 const MSAA_SAMPLES = 4; // the forward pass's, when MSAA is on
 
@@ -58,11 +60,13 @@ class Pipeline {
     this.background = environmentColour(loaded.info);
     this.decodePass = new DecodePass(shaders);
     this.gbufferPass = new SampleGBufferPass(shaders);
+    this.packPass = new SamplePackPass(shaders);
     this.srPass = new SuperResolutionPass(this.scene, shaders);
     this.presentPass = new PresentPass(shaders, constants.display);
     this.codePass = new CodeReadPass(shaders, constants.stream);
     this.pixelPass = new PixelStreamPass(shaders);
     this.samples = new SampleStore(this.decodePass, this.gbufferPass);
+    this.framesDrawn = 0; // frames drawn on the canvas (drawFinal, drawPixels): a resting page draws none
     this.srPass.setParams(superresDefaults(constants));
     // the references average textures over each pixel: trilinear alone blurs or aliases more
     const anisotropy = renderer.capabilities.getMaxAnisotropy();
@@ -78,7 +82,8 @@ class Pipeline {
     this.srPass.setSize(width, height, msaa ? MSAA_SAMPLES : 0);
   }
 
-  // Any of the filter constants, `scale` (the magnification) and `alpha` (interpolation).
+  // Any of the filter constants, `scale` (the magnification), `alpha` (interpolation) and `prepass`
+  // (false: the SR pass without its depth pre-pass, every rasterized fragment shaded).
   setOptions(options) {
     this.srPass.setParams(options);
     if ('scale' in options) this.srPass.setMagnification(options.scale);
@@ -87,16 +92,23 @@ class Pipeline {
 
   // A sample message ({meta, encoded, mean_irradiance}) becomes the newer sample.
   async loadSample(sample) {
-    const frame = await this.samples.push(this.renderer, this.scene, sample);
-    this.srPass.setSamples(this.samples.older, this.samples.newer);
-    return frame;
+    return this.packed(await this.samples.push(this.renderer, this.scene, sample));
   }
 
   // An encoded sample already in a texture (a live video frame, the image at its top-left).
   pushTexture(texture, meta) {
-    const frame = this.samples.pushTexture(this.renderer, this.scene, texture, meta);
-    this.srPass.setSamples(this.samples.older, this.samples.newer);
+    return this.packed(this.samples.pushTexture(this.renderer, this.scene, texture, meta));
+  }
+
+  // A new sample frame packed into its slot's layer (SamplePackPass), the SR pass told.
+  packed(frame) {
+    this.packPass.pack(this.renderer, this.samples.frames, frame.slot);
+    this.setSamples();
     return frame;
+  }
+
+  setSamples() {
+    this.srPass.setSamples(this.samples.older, this.samples.newer, this.packPass.texture);
   }
 
   // One frame on the canvas from the two latest samples: the forward pass, then present.
@@ -104,15 +116,17 @@ class Pipeline {
     const [output, present, viewGain] = VIEWS[view] || VIEWS.final;
     const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
     this.srPass.setAlpha(alpha);
-    this.srPass.setSamples(this.samples.older, this.samples.newer);
+    this.setSamples(); // the store may have been cleared
     const colour = this.srPass.render(this.renderer, camera, output);
     const background = output === OUTPUT.colour ? this.background : [0, 0, 0];
     this.presentPass.render(this.renderer, colour, { viewMode: present, background, reference, gain });
+    this.framesDrawn += 1;
   }
 
   // A pixel-streaming frame ({texture, meta}) on the canvas as it came.
   drawPixels(frame) {
     this.pixelPass.render(this.renderer, frame.texture, frame.meta.width, frame.meta.height);
+    this.framesDrawn += 1;
   }
 
   autoGain() {
@@ -142,6 +156,6 @@ class Pipeline {
   }
 
   dispose() {
-    [this.decodePass, this.gbufferPass, this.srPass, this.presentPass, this.codePass, this.pixelPass].forEach((p) => p.dispose());
+    [this.decodePass, this.gbufferPass, this.packPass, this.srPass, this.presentPass, this.codePass, this.pixelPass].forEach((p) => p.dispose());
   }
 }

@@ -9,12 +9,18 @@ export class ViewStats {
   constructor() {
     // denoiseMs: the server's denoising of the sample shown; historySpp: the mean paths per pixel
     // behind its irradiance (its own spp, plus an accumulated history's)
-    this.values = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, denoiseMs: 0, historySpp: 0, width: 0, height: 0, sampleRate: 0, latencyMs: null };
+    // pixel: a pixel-streaming session's (width, height, sampleAgeMs are its frames')
+    this.values = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, denoiseMs: 0, historySpp: 0, width: 0, height: 0, sampleRate: 0, latencyMs: null, pixel: false };
     this.sampleInterval = undefined; // ms between live samples, smoothed
     this.lastPoseSeqShown = undefined;
   }
 
-  // A frame drawn in ms; a super-resolved one also gives the newer sample it showed and its size.
+  // A new live session: its latency not measured yet; pixel: whether it streams pixels.
+  reset(pixel) {
+    Object.assign(this.values, { latencyMs: null, pixel, sampleAgeMs: null });
+  }
+
+  // A frame drawn in ms, and the newer sample (or pixel frame) it showed and its size.
   drawn(ms, view = null) {
     this.values.frameMs = ms;
     if (!view) return;

@@ -147,6 +147,10 @@ def serve(
     allowed_origins: Optional[str] = typer.Option(None, help="Comma-separated origins (https://example.org) whose pages may call the API (CORS); default: none."),
     max_sessions_per_client: Optional[int] = typer.Option(None, min=1, max=256, help="Live sessions one client address may hold (default 8)."),
     max_stills_per_client: Optional[int] = typer.Option(None, min=1, max=64, help="Stills one client address may have rendering or waiting (default 2)."),
+    workers: Optional[int] = typer.Option(None, min=1, max=256, help="Render workers on a local Ray instance the server starts (docs/ray.md); default: render in this process. With --ray: how many on the cluster (default one per node)."),
+    ray_address: Optional[str] = typer.Option(None, "--ray", help="Join this Ray cluster (ADDRESS: its head, e.g. 10.0.0.5:6379) and render on workers there (docs/ray.md)."),
+    worker_threads: Optional[int] = typer.Option(None, min=1, max=1024, help="Mitsuba threads per worker (default: the cores shared out; with --ray, all of its node's)."),
+    ray_dashboard: bool = typer.Option(False, help="Start the Ray dashboard with the local Ray instance (on 127.0.0.1; needs the dashboard extras of Ray)."),
 ) -> None:
     """Serve the web client, the scenes and the JSON API (README "Security": who may do what)."""
     import os
@@ -161,7 +165,8 @@ def serve(
     if host in ("0.0.0.0", "::") and allowed_hosts is None:
         logging.getLogger("srssis.serve").warning(
             "serving on %s but answering only Host %s: give --allowed-hosts with the names clients use", host, ", ".join(names))
-    app_ = create_app(default_scene=scene, ice_hosts=split(ice_hosts), max_sessions=max_sessions, operator_token=token or None,
+    service = _ray_service(workers, ray_address, worker_threads, ray_dashboard, max_stills_per_client) if workers or ray_address else None
+    app_ = create_app(default_scene=scene, render_service=service, ice_hosts=split(ice_hosts), max_sessions=max_sessions, operator_token=token or None,
                       allowed_hosts=names, allowed_origins=split(allowed_origins) or (),
                       max_sessions_per_client=max_sessions_per_client, max_stills_per_client=max_stills_per_client)
     if open_browser:
@@ -173,6 +178,8 @@ def serve(
     try:
         uvicorn.run(app_, host=host, port=port, log_level="info", timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S)
     finally:
+        if service is not None:
+            service.renderer.close()  # its actors, and the local Ray instance it started
         if app_.state.render_service.rendering:
             logging.getLogger("srssis.serve").info("leaving a render pass in progress behind")
             logging.shutdown()
@@ -180,6 +187,22 @@ def serve(
 
 
 GRACEFUL_SHUTDOWN_S = 1.0
+
+
+def _ray_service(workers: int | None, address: str | None, threads: int | None, dashboard: bool, max_stills: int | None):
+    """A render service on Ray workers (srssis.render.ray_workers: imported only here), one thread each."""
+    from srssis.render.ray_cluster import start
+    from srssis.render.service import RenderService
+
+    try:
+        renderer = start(workers, address, threads, dashboard)
+    except (ConnectionError, RuntimeError, ValueError) as exc:  # no cluster there, or Ray would not start
+        raise SrssisError(f"Ray: {exc}") from None
+    up = renderer.wait_ready(timeout=60.0, count=1)
+    where = f"the Ray cluster at {address}" if address else "a local Ray instance"
+    dash = f"Ray dashboard: {renderer.dashboard_url}" if renderer.dashboard_url else "no Ray dashboard"
+    err.print(f"{len(renderer.slots)} render workers on {where} ({up} up so far; {dash})")
+    return RenderService(renderer, workers=len(renderer.slots), **({"max_stills_per_client": max_stills} if max_stills else {}))
 
 
 def _open_when_up(url: str, query: str = "") -> None:

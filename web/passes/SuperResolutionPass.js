@@ -1,10 +1,14 @@
 // Super-resolution forward pass: the scene rasterized at display resolution with MSAA, every
-// fragment lit by the joint bilateral filter of the two latest samples' irradiance. The scene
-// keeps its own materials: the pass puts its ShaderMaterials on the meshes for its own render only.
+// visible fragment lit by the joint bilateral filter of the two latest samples' irradiance. The pass
+// draws a scene of its own: the glTF scene's static meshes merged, one per material (merge.js),
+// each with its ShaderMaterial. A depth pre-pass first (a trivial fragment shader), then the SR
+// shader with depth test <=: each pixel's samples are shaded once, by the front-most surface, not
+// once per overdrawn layer (the same image: the same vertex shader, its gl_Position invariant).
 import * as THREE from 'three';
 import { shaderSource } from '../shaders.js';
 import { readTargetFloats } from '../readback.js';
 import { floatTarget } from './targets.js';
+import { mergedMeshes } from './merge.js';
 
 // uv: (u, v, material index, 1); uv_derivatives: (dFdx(uv), dFdy(uv)), for the twin of the albedo's taps
 export const OUTPUT = { colour: 0, position: 1, normal: 2, albedo: 3, emissive: 4, irradiance: 5, filter: 6, uv: 7, uv_derivatives: 8 };
@@ -19,40 +23,71 @@ const PARAM_UNIFORMS = {
   outer_distance_px: 'outerDistancePx',
   outer_weight: 'outerWeight',
   interpolate: 'interpolate',
+  conditional: 'conditional',
+  ring_bound_margin: 'ringBoundMargin',
   no_weight_epsilon: 'noWeightEpsilon',
   texture_taps: 'textureTaps',
   texture_texels_per_tap: 'textureTexelsPerTap',
   texture_lod_bias: 'textureLodBias',
 };
 
+// The samples' uniforms, index 0 the newer, 1 the older (superres.frag.glsl).
 function sampleUniforms() {
   const u = { meanIrradiance: { value: new THREE.Vector3() }, magnification: { value: 2 }, alpha: { value: 1 }, outputMode: { value: 0 } };
-  for (const k of [0, 1]) {
-    u[`hasSample${k}`] = { value: false };
-    u[`irradiance${k}`] = { value: null };
-    u[`gbuffer${k}`] = { value: null };
-    u[`sampleViewProjection${k}`] = { value: new THREE.Matrix4() };
-    u[`sampleView${k}`] = { value: new THREE.Matrix4() };
-    u[`samplePosition${k}`] = { value: new THREE.Vector3() };
-  }
+  Object.assign(u, {
+    samples: { value: null }, sampleCount: { value: 0 }, sampleLayer: { value: [0, 0] }, sampleSize: { value: [1, 1, 1, 1] },
+    sampleViewProjection: { value: [new THREE.Matrix4(), new THREE.Matrix4()] }, sampleView: { value: [new THREE.Matrix4(), new THREE.Matrix4()] },
+    samplePosition: { value: [new THREE.Vector3(), new THREE.Vector3()] },
+  });
   for (const name of Object.values(PARAM_UNIFORMS)) u[name] = { value: 0 };
+  u.normalSquarings = { value: -1 };
   return u;
 }
 
+// normal_power as squarings (2^k, k <= 16), or -1 (pow)
+function squarings(power) {
+  const k = Math.log2(power);
+  return power >= 1 && Number.isInteger(k) && k <= 16 ? k : -1;
+}
+
 export class SuperResolutionPass {
-  static shaders = ['superres.vert.glsl', 'superres.frag.glsl'];
+  static shaders = ['superres.vert.glsl', 'superres.frag.glsl', 'depth.frag.glsl'];
 
   constructor(scene, shaders) {
-    this.scene = scene;
-    [this.vertexShader, this.fragmentShader] = SuperResolutionPass.shaders.map((n) => shaderSource(shaders, n, SuperResolutionPass));
+    [this.vertexShader, this.fragmentShader, this.depthShader] = SuperResolutionPass.shaders.map((n) => shaderSource(shaders, n, SuperResolutionPass));
     this.uniforms = sampleUniforms();
+    this.params = {};
+    this.prepass = true;
     this.materials = new Map(); // glTF material -> its ShaderMaterial
-    // {mesh, material: its ShaderMaterial, own: the mesh's material, kept while render() runs}
-    this.meshes = [];
-    scene.traverse((object) => object.isMesh && this.meshes.push({ mesh: object, material: this.materialFor(object.material), own: null }));
+    this.depthMaterials = new Map(); // side -> the pre-pass's material
+    this.view = new THREE.Scene(); // the SR shader's meshes
+    this.depthView = new THREE.Scene(); // the same geometry, the pre-pass's materials
+    this.geometries = [];
+    for (const { geometry, source, matrix, merged } of mergedMeshes(scene)) {
+      if (merged) this.geometries.push(geometry);
+      const material = this.materialFor(source);
+      [[this.view, material], [this.depthView, this.depthMaterialFor(material.side)]].forEach(([view, m]) => {
+        const mesh = new THREE.Mesh(geometry, m);
+        mesh.matrixAutoUpdate = false;
+        mesh.matrix.copy(matrix);
+        mesh.frustumCulled = !merged; // a merged mesh spans the scene
+        view.add(mesh);
+      });
+    }
+    this.view.updateMatrixWorld(true);
+    this.depthView.updateMatrixWorld(true);
     this.target = null;
     this.readTarget = null;
     this.setSize(1, 1, 4);
+  }
+
+  depthMaterialFor(side) {
+    if (!this.depthMaterials.has(side)) {
+      this.depthMaterials.set(side, new THREE.ShaderMaterial({
+        glslVersion: THREE.GLSL3, vertexShader: this.vertexShader, fragmentShader: this.depthShader, side, colorWrite: false,
+      }));
+    }
+    return this.depthMaterials.get(side);
   }
 
   // One ShaderMaterial per glTF material; the sample uniforms are the same objects in all of them.
@@ -64,11 +99,13 @@ export class SuperResolutionPass {
         vertexShader: this.vertexShader,
         fragmentShader: this.fragmentShader,
         side: source.side,
+        defines: { HAS_MAP: source.map ? 1 : 0, HAS_EMISSIVE_MAP: source.emissiveMap ? 1 : 0 }, // a program per kind: no masked texture code
+        depthWrite: !this.prepass, // the pre-pass wrote the depth; depth test <= keeps its surfaces
         uniforms: {
           ...this.uniforms,
           materialIndex: { value: this.materials.size }, // its place in this.materials (OUTPUT.uv)
           baseColor: { value: (source.color || new THREE.Color(1, 1, 1)).clone() },
-          hasMap: { value: !!source.map },
+          hasMap: { value: !!source.map }, // (for readers of the materials: the shader has HAS_MAP)
           map: { value: source.map || null },
           emissiveColor: { value: emissive },
           hasEmissiveMap: { value: !!source.emissiveMap },
@@ -79,10 +116,19 @@ export class SuperResolutionPass {
     return this.materials.get(source);
   }
 
+  // The filter constants (PARAM_UNIFORMS' keys) and `prepass` (false: one pass, every fragment shaded).
   setParams(params) {
     for (const [key, name] of Object.entries(PARAM_UNIFORMS)) {
       if (key in params) this.uniforms[name].value = params[key];
     }
+    if ('prepass' in params) this.setPrepass(!!params.prepass);
+    this.uniforms.normalSquarings.value = squarings(this.uniforms.normalPower.value);
+  }
+
+  setPrepass(on) {
+    if (on === this.prepass) return;
+    this.prepass = on;
+    this.materials.forEach((m) => { m.depthWrite = !on; }); // render state: no new program
   }
 
   setMagnification(scale) {
@@ -93,19 +139,22 @@ export class SuperResolutionPass {
     this.uniforms.alpha.value = alpha;
   }
 
-  // samples: [older, newer], either may be null; each {irradiance, gbuffer, camera, meanIrradiance}
-  setSamples(older, newer) {
-    [older, newer].forEach((s, k) => {
-      this.uniforms[`hasSample${k}`].value = !!s;
-      if (!s) return;
-      this.uniforms[`irradiance${k}`].value = s.irradiance;
-      this.uniforms[`gbuffer${k}`].value = s.gbuffer;
-      this.uniforms[`sampleViewProjection${k}`].value.multiplyMatrices(s.camera.projectionMatrix, s.camera.matrixWorldInverse);
-      this.uniforms[`sampleView${k}`].value.copy(s.camera.matrixWorldInverse);
-      this.uniforms[`samplePosition${k}`].value.setFromMatrixPosition(s.camera.matrixWorld);
+  // samples: [older, newer], either may be null; each {slot, irradiance, gbuffer, camera, meta,
+  // meanIrradiance}; packed: the SamplePackPass's array texture (a layer per slot)
+  setSamples(older, newer, packed) {
+    const u = this.uniforms;
+    const frames = [newer, older].filter(Boolean);
+    u.samples.value = packed;
+    u.sampleCount.value = frames.length;
+    frames.forEach((s, k) => {
+      u.sampleLayer.value[k] = s.slot;
+      u.sampleSize.value[2 * k] = s.meta.width;
+      u.sampleSize.value[2 * k + 1] = s.meta.height;
+      u.sampleViewProjection.value[k].multiplyMatrices(s.camera.projectionMatrix, s.camera.matrixWorldInverse);
+      u.sampleView.value[k].copy(s.camera.matrixWorldInverse);
+      u.samplePosition.value[k].setFromMatrixPosition(s.camera.matrixWorld);
     });
-    const mean = (newer || older)?.meanIrradiance || [0, 0, 0];
-    this.uniforms.meanIrradiance.value.fromArray(mean);
+    u.meanIrradiance.value.fromArray(frames[0]?.meanIrradiance || [0, 0, 0]);
   }
 
   setSize(width, height, msaaSamples) {
@@ -122,22 +171,12 @@ export class SuperResolutionPass {
 
   render(renderer, camera, outputMode = OUTPUT.colour, target = this.target) {
     this.uniforms.outputMode.value = outputMode;
-    const background = this.scene.background;
-    this.scene.background = null;
     renderer.setRenderTarget(target);
     renderer.setClearColor(0x000000, 0);
     renderer.clear();
-    for (const m of this.meshes) {
-      m.own = m.mesh.material;
-      m.mesh.material = m.material;
-    }
-    try {
-      renderer.render(this.scene, camera);
-    } finally {
-      for (const m of this.meshes) m.mesh.material = m.own;
-    }
+    if (this.prepass) renderer.render(this.depthView, camera);
+    renderer.render(this.view, camera);
     renderer.setRenderTarget(null);
-    this.scene.background = background;
     return target.texture;
   }
 
@@ -149,6 +188,8 @@ export class SuperResolutionPass {
 
   dispose() {
     this.materials.forEach((m) => m.dispose());
+    this.depthMaterials.forEach((m) => m.dispose());
+    this.geometries.forEach((g) => g.dispose());
     this.target?.dispose();
     this.readTarget?.dispose();
   }

@@ -2,38 +2,38 @@
 // Per fragment: reproject into the two latest samples, joint bilateral filter of their irradiance
 // (inner 3x3 window + self-adaptive outer ring), interpolate, colour = emissive + albedo * I, with
 // albedo and emissive integrated over the pixel's footprint (footprint.glsl).
+// Work that cannot change the result is skipped (`conditional`): the older sample is filtered only
+// where it is used, the ring stops once it can no longer outweigh the inner window. Skipping is by
+// leaving loops (the samples, the taps), which a SIMD rasterizer such as SwiftShader does for a
+// whole quad at once; a branch's masked-off side it runs anyway.
 // NumPy twin: backend/srssis/twin/superres.py (filter_sample, blend_samples), twin/footprint.py.
 precision highp float;
+precision highp int;
 precision highp sampler2D;
+precision highp usampler2DArray;
 
 #include "common.glsl"
 #include "footprint.glsl"
+#include "packing.glsl"
 
 in vec3 vWorldPosition;
 in vec3 vWorldNormal;
 in vec2 vUv;
 
-// material (linear)
+// material (linear); HAS_MAP, HAS_EMISSIVE_MAP: defines of the material's program
 uniform vec3 baseColor;
-uniform bool hasMap;
 uniform sampler2D map;
 uniform vec3 emissiveColor;
-uniform bool hasEmissiveMap;
 uniform sampler2D emissiveMap;
 
-// samples: 0 = older (k-1), 1 = newer (k)
-uniform bool hasSample0;
-uniform bool hasSample1;
-uniform sampler2D irradiance0;
-uniform sampler2D irradiance1;
-uniform sampler2D gbuffer0;
-uniform sampler2D gbuffer1;
-uniform mat4 sampleViewProjection0;
-uniform mat4 sampleViewProjection1;
-uniform mat4 sampleView0;
-uniform mat4 sampleView1;
-uniform vec3 samplePosition0;
-uniform vec3 samplePosition1;
+// samples, index 0 the newer (k), 1 the older (k-1): both packed in one array (sample_pack.frag.glsl)
+uniform usampler2DArray samples;
+uniform int sampleCount; // 0, 1 or 2
+uniform int sampleLayer[2];
+uniform ivec2 sampleSize[2];
+uniform mat4 sampleViewProjection[2];
+uniform mat4 sampleView[2];
+uniform vec3 samplePosition[2];
 uniform vec3 meanIrradiance;
 
 // filter parameters (shared/constants.json "superres")
@@ -47,6 +47,9 @@ uniform float outerDistancePx;
 uniform float outerWeight;
 uniform float magnification;
 uniform bool interpolate;
+uniform bool conditional;    // skip work that changes no pixel
+uniform int normalSquarings; // normalPower = 2^normalSquarings, or -1: pow
+uniform float ringBoundMargin;
 uniform float alpha;
 uniform float noWeightEpsilon;
 
@@ -57,81 +60,76 @@ uniform int materialIndex;
 
 layout(location = 0) out vec4 outColor;
 
-float windowGaussian(float t) {
-  float s2 = 2.0 * sigma * sigma;
-  return max(exp(-t * t / s2) - exp(-2.25 / s2), 0.0);
+const int INNER_TAPS = 9;
+const int RING_TAPS = 16;
+
+// eq. 7: max(floor, dot^power); a power of two by repeated squaring (exact, and far cheaper than
+// pow's exp2(log2())); a back-facing sample normal counts as dot = 0.
+float normalWeight(float d) {
+  float x = max(d, 0.0);
+  if (normalSquarings < 0) return max(normalFloor, pow(x, normalPower));
+  for (int k = 0; k < normalSquarings; k++) x *= x;
+  return max(normalFloor, x);
 }
 
-// eq. 7 x eq. 8; a back-facing sample normal counts as dot = 0.
-float edgeStop(vec3 ns, float ds, vec3 np, float dp, float cosView) {
-  float wn = max(normalFloor, pow(max(dot(ns, np), 0.0), normalPower));
-  float wd = exp(-abs(ds - dp) / (depthBase + depthSlope * acos(cosView)));
-  return wn * wd;
-}
-
-struct Ctx {
-  vec2 u;
-  ivec2 base;
-  ivec2 size;
-  vec3 np;
-  float dp;
-  float cosView;
-};
-
-void accumulate(sampler2D irr, sampler2D gbuf, Ctx c, ivec2 s, float spatial, inout float wsum, inout vec3 isum) {
-  if (any(lessThan(s, ivec2(0))) || any(greaterThanEqual(s, c.size))) return;
-  vec4 g = texelFetch(gbuf, s, 0);
-  if (g.w <= 0.0) return;
-  float w = spatial * edgeStop(g.xyz, g.w, c.np, c.dp, c.cosView);
-  wsum += w;
-  isum += w * texelFetch(irr, s, 0).rgb;
-}
-
-void ringTaps(sampler2D irr, sampler2D gbuf, Ctx c, int r, inout float wsum, inout vec3 isum) {
+// The two sparse diamonds (Manhattan distance r and r / 2 texels), 8 taps each (twin: outer_offsets).
+ivec2 ringTap(int k, int reach) {
+  int r = k < 8 ? reach : reach / 2;
   int h = max(1, r / 2);
-  ivec2 taps[8] = ivec2[8](ivec2(r, 0), ivec2(-r, 0), ivec2(0, r), ivec2(0, -r),
-                           ivec2(h, r - h), ivec2(-h, r - h), ivec2(h, -(r - h)), ivec2(-h, -(r - h)));
-  for (int k = 0; k < 8; k++) accumulate(irr, gbuf, c, c.base + taps[k], outerWeight, wsum, isum);
+  int j = k & 7; // (r, 0), (-r, 0), (0, r), (0, -r), (h, r - h), (-h, r - h), (h, h - r), (-h, h - r)
+  return j < 4 ? ivec2(j == 0 ? r : (j == 1 ? -r : 0), j == 2 ? r : (j == 3 ? -r : 0)) : ivec2((j & 1) == 0 ? h : -h, j < 6 ? r - h : h - r);
 }
 
-// Alg. 1 for one sample; returns the filter class, writes the irradiance estimate.
-int filterSample(sampler2D irr, sampler2D gbuf, mat4 viewProj, mat4 view, vec3 camPos, vec3 P, vec3 n, out vec3 I) {
+// Alg. 1 for sample k; returns the filter class, writes the irradiance estimate.
+int filterSample(int k, vec3 P, vec3 n, out vec3 I) {
   I = vec3(0.0);
-  vec4 clip = viewProj * vec4(P, 1.0);
+  vec4 clip = sampleViewProjection[k] * vec4(P, 1.0);
   if (clip.w <= 1e-6) return FILTER_NONE;
   vec3 ndc = clip.xyz / clip.w;
   if (abs(ndc.x) > 1.0 || abs(ndc.y) > 1.0) return FILTER_NONE;
-  Ctx c;
-  c.size = textureSize(gbuf, 0);
-  c.u = (ndc.xy * 0.5 + 0.5) * vec2(c.size);
-  c.base = ivec2(floor(c.u));
-  c.np = n;
-  c.dp = -(view * vec4(P, 1.0)).z;
-  c.cosView = clamp(dot(n, normalize(camPos - P)), -1.0, 1.0);
+  ivec2 size = sampleSize[k];
+  int layer = sampleLayer[k];
+  vec2 u = (ndc.xy * 0.5 + 0.5) * vec2(size);
+  ivec2 base = ivec2(floor(u));
+  float dp = -(sampleView[k] * vec4(P, 1.0)).z;
+  // eq. 8's 1 / (depthBase + depthSlope * angle): the angle is the pixel's, once per sample
+  float depthScale = 1.0 / (depthBase + depthSlope * acos(clamp(dot(n, normalize(samplePosition[k] - P)), -1.0, 1.0)));
 
-  float wi = 0.0;
-  vec3 ii = vec3(0.0);
-  for (int dy = -1; dy <= 1; dy++) {
-    for (int dx = -1; dx <= 1; dx++) {
-      ivec2 s = c.base + ivec2(dx, dy);
-      vec2 d = c.u - (vec2(s) + 0.5);
-      accumulate(irr, gbuf, c, s, windowGaussian(d.x) * windowGaussian(d.y), wi, ii);
-    }
+  // the inner window's Gaussian is separable: 3 weights per axis, minus its value at 1.5 texels
+  float s2 = 2.0 * sigma * sigma, edge = exp(-2.25 / s2);
+  vec2 d = u - (vec2(base) + 0.5);
+  vec3 tx = d.x - vec3(-1.0, 0.0, 1.0), ty = d.y - vec3(-1.0, 0.0, 1.0);
+  vec3 gx = max(exp(-tx * tx / s2) - edge, 0.0), gy = max(exp(-ty * ty / s2) - edge, 0.0);
+  int reach = max(4, int(roundEven(outerDistancePx / magnification)));
+  float tapBound = outerWeight * max(1.0, normalFloor) * ringBoundMargin; // the most a ring tap weighs (twin: ring_tap_bound)
+
+  // one loop over the inner window's taps, then the ring's: wi, ii the window's sums, wo, io the ring's
+  float wi = 0.0, wo = 0.0;
+  vec3 ii = vec3(0.0), io = vec3(0.0);
+  int taps = outerEnabled ? INNER_TAPS + RING_TAPS : INNER_TAPS;
+  for (int t = 0; t < taps; t++) {
+    bool inner = t < INNER_TAPS;
+    // conditional: the ring stops once it can no longer outweigh the inner window (twin: _ring_sum);
+    // its partial sum then stays <= wi, so Alg. 1's test below fails as the full ring's would
+    if (!inner && conditional && wo + float(INNER_TAPS + RING_TAPS - t) * tapBound <= wi) break;
+    int dx = t % 3 - 1, dy = t / 3 - 1;
+    ivec2 s = base + (inner ? ivec2(dx, dy) : ringTap(t - INNER_TAPS, reach));
+    float spatial = inner ? (dx < 0 ? gx.x : (dx == 0 ? gx.y : gx.z)) * (dy < 0 ? gy.x : (dy == 0 ? gy.y : gy.z)) : outerWeight;
+    bool inside = all(greaterThanEqual(s, ivec2(0))) && all(lessThan(s, size));
+    uvec4 texel = texelFetch(samples, ivec3(clamp(s, ivec2(0), size - 1), layer), 0);
+    float ds = uintBitsToFloat(texel.x);
+    vec3 ns = octDecode(unpackUnorm2x16(texel.y) * 2.0 - 1.0);
+    float w = inside && ds > 0.0 ? spatial * normalWeight(dot(ns, n)) * exp(-abs(ds - dp) * depthScale) : 0.0; // eq. 7 x eq. 8
+    vec3 irr = w > 0.0 ? vec3(unpackHalf2x16(texel.z), unpackHalf2x16(texel.w).x) : vec3(0.0);
+    if (inner) { wi += w; ii += w * irr; } else { wo += w; io += w * irr; }
   }
   int cls = wi > noWeightEpsilon ? FILTER_INNER : FILTER_NONE;
   float w = wi;
   vec3 acc = ii;
-  if (outerEnabled) {
-    int reach = max(4, int(roundEven(outerDistancePx / magnification)));
-    float wo = 0.0;
-    vec3 io = vec3(0.0);
-    ringTaps(irr, gbuf, c, reach, wo, io);
-    ringTaps(irr, gbuf, c, reach / 2, wo, io);
-    if (wo > wi && wo > noWeightEpsilon) {
-      cls = FILTER_OUTER;
-      w += wo;
-      acc += io;
-    }
+  if (wo > wi && wo > noWeightEpsilon) {
+    cls = FILTER_OUTER;
+    w += wo;
+    acc += io;
   }
   if (cls != FILTER_NONE) I = acc / max(w, noWeightEpsilon);
   return cls;
@@ -144,13 +142,28 @@ vec3 classColour(int cls) {
 void main() {
   vec2 uvDx = dFdx(vUv), uvDy = dFdy(vUv); // in uniform control flow, before any branch
   vec3 n = normalize(vWorldNormal) * (gl_FrontFacing ? 1.0 : -1.0);
-  vec3 albedo = baseColor * (hasMap ? footprintMean(map, vUv, uvDx, uvDy) : vec3(1.0));
-  vec3 emissive = emissiveColor * (hasEmissiveMap ? footprintMean(emissiveMap, vUv, uvDx, uvDy) : vec3(1.0));
+#if HAS_MAP
+  vec3 albedo = baseColor * footprintMean(map, vUv, uvDx, uvDy);
+#else
+  vec3 albedo = baseColor;
+#endif
+#if HAS_EMISSIVE_MAP
+  vec3 emissive = emissiveColor * footprintMean(emissiveMap, vUv, uvDx, uvDy);
+#else
+  vec3 emissive = emissiveColor;
+#endif
 
+  // the newer sample (0), then the older (1) only where it is used: interpolation weighs it, or the
+  // newer one found no support
+  float a = (interpolate && sampleCount > 1) ? clamp(alpha, 0.0, 1.0) : 1.0;
   vec3 i0 = vec3(0.0), i1 = vec3(0.0);
-  int c0 = hasSample0 ? filterSample(irradiance0, gbuffer0, sampleViewProjection0, sampleView0, samplePosition0, vWorldPosition, n, i0) : FILTER_NONE;
-  int c1 = hasSample1 ? filterSample(irradiance1, gbuffer1, sampleViewProjection1, sampleView1, samplePosition1, vWorldPosition, n, i1) : FILTER_NONE;
-  float a = (interpolate && hasSample0) ? clamp(alpha, 0.0, 1.0) : 1.0;
+  int c0 = FILTER_NONE, c1 = FILTER_NONE;
+  for (int k = 0; k < sampleCount; k++) {
+    vec3 I;
+    int c = filterSample(k, vWorldPosition, n, I);
+    if (k == 0) { c1 = c; i1 = I; } else { c0 = c; i0 = I; }
+    if (conditional && c != FILTER_NONE && a >= 1.0) break;
+  }
   vec3 irr = c1 != FILTER_NONE ? (c0 != FILTER_NONE ? mix(i0, i1, a) : i1) : (c0 != FILTER_NONE ? i0 : meanIrradiance);
 
   // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not

@@ -1,3 +1,7 @@
+// The SR pass's vertex shader, for its depth pre-pass and its shading pass alike: the same
+// gl_Position in both (invariant), so the shading pass's depth test <= finds the pre-pass's depth.
+invariant gl_Position;
+
 out vec3 vWorldPosition;
 out vec3 vWorldNormal;
 out vec2 vUv;

@@ -85,7 +85,7 @@ export class LiveSampleSource {
       headers: { 'Content-Type': 'application/json', ...bearer(this.token) },
       body: JSON.stringify({ sdp: this.pc.localDescription.sdp, type: 'answer' }),
     });
-    if (!answered.ok) throw new Error(`answer refused: HTTP ${answered.status} ${await answered.text()}`);
+    if (!answered.ok) throw await refusal(answered, 'answer');
     await opened;
     this.setState('open');
   }

@@ -32,6 +32,7 @@ import numpy as np
 from srssis.bench.outer import translated
 from srssis.bench.quality import (ACCUMULATED, DENOISED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME, SRSSIS, Case, View,
                                   denoised, show_samples, streamed_radiance, streamed_sample)
+from srssis.bench.rows import NATIVE_EQUAL_TIME_DENOISED
 from srssis.camera import Camera
 from srssis.render import denoise
 from srssis.render.accumulate import History, reproject
@@ -53,7 +54,8 @@ NOTES = [
     "native pixel streaming denoised: full-resolution radiance at the live spp through OIDN with its first-hit albedo "
     "and normal as auxiliary images (pyoidn.denoise(colour, albedo, normal, hdr=True)). native at equal server time: "
     "full-resolution radiance at max(1, round(live spp × sample pixels ÷ display pixels)) spp: equal path samples on the "
-    "same renderer stand in for equal render time; both renders' measured times (warm) are its rows' render_ms.",
+    "same renderer stand in for equal render time; both renders' measured times (warm) are its rows' render_ms; "
+    "native at equal server time, denoised: that frame through OIDN as the denoised native is.",
     "Flicker at rest (srssis.bench.flicker): independent live samples of the resting first pose, each through the "
     "encoder and the client (measured on the client's output); the mean absolute change between successive frames, "
     "÷ the same between the view's two independently seeded references. denoised + accumulated: each sample "
@@ -123,7 +125,7 @@ def _show(page, view: View, case: Case, method: str, sample: Sample, codec_name:
 
 
 def magnified_live_case(page, sampler: Sampler, view: View, scale: float, spp: int, seed: int, codec_name: str,
-                        natives: dict[int, tuple[np.ndarray, int, float]]) -> Case:
+                        natives: dict[int, dict]) -> Case:
     """The srssis methods at one magnification, and native at equal server time (rendered once per
     spp: `natives` holds them by spp, (image, bytes, render ms))."""
     w, h = sample_size(view, scale)
@@ -137,10 +139,12 @@ def magnified_live_case(page, sampler: Sampler, view: View, scale: float, spp: i
     equal = equal_time_spp(w * h, view.width * view.height, spp)
     if equal not in natives:
         full = timed_render(sampler.texel_centred(False), view.aspect_camera, view.width, view.height, equal, seed)
-        natives[equal] = (*streamed_radiance(full.radiance, codec_name), full.render_ms)
-    image, size, ms = natives[equal]
-    case.images[NATIVE_EQUAL_TIME], case.bytes_per_frame[NATIVE_EQUAL_TIME] = image, size
-    case.extra[NATIVE_EQUAL_TIME] = {"sample_pixels": view.width * view.height, "spp": equal, "render_ms": ms, "denoise_ms": 0.0}
+        clean, clean_ms = denoised_radiance(full)
+        natives[equal] = {NATIVE_EQUAL_TIME: (*streamed_radiance(full.radiance, codec_name), full.render_ms, 0.0),
+                          NATIVE_EQUAL_TIME_DENOISED: (*streamed_radiance(clean, codec_name), full.render_ms, clean_ms)}
+    for method, (image, size, ms, denoise_ms) in natives[equal].items():
+        case.images[method], case.bytes_per_frame[method] = image, size
+        case.extra[method] = {"sample_pixels": view.width * view.height, "spp": equal, "render_ms": ms, "denoise_ms": denoise_ms}
     return case
 
 
@@ -157,7 +161,7 @@ def native_live_case(sampler: Sampler, view: View, spp: int, seed: int, codec_na
 
 def live_cases(page, sampler: Sampler, view: View, scales, spp: int, seed: int, codec_name: str, progress=None) -> list[Case]:
     """Every method of the module at every magnification, then the ×1 natives (last)."""
-    natives: dict[int, tuple[np.ndarray, int, float]] = {}
+    natives: dict[int, dict] = {}
     cases = []
     for scale in scales:
         cases.append(magnified_live_case(page, sampler, view, scale, spp, seed, codec_name, natives))

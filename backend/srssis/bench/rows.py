@@ -18,6 +18,7 @@ SERVER_NATIVE = "native radiance"
 SRSSIS, NATIVE = "srssis", "native pixel streaming"
 DENOISED, ACCUMULATED = "srssis denoised", "srssis denoised + accumulated"
 NATIVE_DENOISED, NATIVE_EQUAL_TIME = "native pixel streaming denoised", "native at equal server time"
+NATIVE_EQUAL_TIME_DENOISED = "native at equal server time, denoised"
 # the live variants in Tables 4 and 5 (srssis.bench.stream_cost): the streams, and the server's steps
 IRRADIANCE_DENOISED = "srssis irradiance, denoised"
 IRRADIANCE_ACCUMULATED = "srssis irradiance, denoised + accumulated"

@@ -36,6 +36,11 @@ class ClientBusy(ServiceBusy):
     """This client already has as many stills in flight as it may (HTTP 429)."""
 
 
+class NoWorkers(ServiceBusy):
+    """No render worker is up (all have died, or none has started yet): the job failed; rendering
+    resumes when a worker returns (srssis.render.ray_workers)."""
+
+
 class RenderCancelled(SrssisError):
     """The render was stopped before it finished: its client went away, or the server is shutting down."""
 
@@ -119,5 +124,5 @@ class StillRequest(SampleJob):
                          self.denoise if last else denoising.OFF)
 
 
-__all__ = ["ClientBusy", "DEFAULT_SPP", "RenderCancelled", "RenderTimeout", "SampleJob", "SampleRequest",
+__all__ = ["ClientBusy", "DEFAULT_SPP", "NoWorkers", "RenderCancelled", "RenderTimeout", "SampleJob", "SampleRequest",
            "ServiceBusy", "StillRequest", "check_cost", "limits"]

@@ -3,7 +3,7 @@ order one scheduler gives (srssis.render.schedule: live frames first, sessions r
 a guaranteed share, one pass at a time).
 
 A renderer has two methods, on plain, picklable data, so nothing above it assumes the renderer
-lives in this process (a pool of render processes or Ray workers can implement the same `Renderer`):
+lives in this process (srssis.render.ray_workers implements the same `Renderer` on Ray workers):
 - `sample(SampleJob, previous=None) -> Sample`: a sample frame in one pass of job.spp paths, or
   `previous` (what an earlier call returned for that very view) refined by job.spp more;
 - `encode(Sample, scene) -> EncodedFrame`: the frame as `srssis render` writes it (PNG and metadata).
@@ -34,8 +34,8 @@ from pathlib import Path
 from typing import Callable, Protocol
 
 from srssis.render.accumulate import History, reproject
-from srssis.render.jobs import (ClientBusy, RenderCancelled, RenderTimeout, SampleJob, SampleRequest, ServiceBusy,
-                                StillRequest, limits)
+from srssis.render.jobs import (ClientBusy, NoWorkers, RenderCancelled, RenderTimeout, SampleJob, SampleRequest,
+                                ServiceBusy, StillRequest, limits)
 from srssis.render.sampler import Sample, Sampler
 from srssis.render.schedule import STILL_SHARE, Work, WorkQueue
 from srssis.render.shapes import sample_camera
@@ -47,13 +47,14 @@ SCENES_PER_WORKER = 2  # billiards alone holds > 1 M triangles
 MAX_WAITING = 4
 MAX_STILLS_PER_CLIENT = 2  # stills in flight (rendering or waiting) per client address
 
-__all__ = ["ClientBusy", "LocalRenderer", "RenderCancelled", "RenderService", "RenderTimeout", "Renderer", "SampleJob",
+__all__ = ["ClientBusy", "LocalRenderer", "NoWorkers", "RenderCancelled", "RenderService", "RenderTimeout", "Renderer", "SampleJob",
            "SampleRequest", "ServiceBusy", "StillRequest", "data_url", "sample_response"]
 
 
 class Renderer(Protocol):
-    """What the service runs on its worker threads: in this process (LocalRenderer) or, later, a
-    stand-in for render workers elsewhere. Both methods take and give plain, picklable data."""
+    """What the service runs on its worker threads: in this process (LocalRenderer) or on Ray
+    workers (srssis.render.ray_workers.RayRenderer, one service thread per worker). Both methods
+    take and give plain, picklable data."""
 
     def sample(self, job: SampleJob, previous: Sample | None = None, history: History | None = None) -> Sample:
         """A new sample of the job's view in one pass of job.spp paths (seed job.seed), with
@@ -76,6 +77,7 @@ class LocalRenderer:
         self._factory = sampler_factory
         self._samplers: OrderedDict[tuple, Sampler] = OrderedDict()
         self._lock = threading.Lock()
+        self.jobs = 0
 
     def sampler(self, scene_path: str) -> Sampler:
         path = Path(scene_path)
@@ -92,6 +94,14 @@ class LocalRenderer:
     def cached_scenes(self) -> list[str]:
         return [k[0] for k in self._samplers]
 
+    def workers(self) -> list[dict]:
+        """This renderer as GET /api/workers lists a worker (srssis.render.ray_workers: several)."""
+        from srssis.render.variant import select_variant
+
+        chosen = select_variant.cache_info().currsize > 0  # not before the first render: no Mitsuba import for a status
+        return [{"name": "in-process", "state": "up", "device": select_variant() if chosen else None, "jobs": self.jobs,
+                 "scenes": [Path(p).name for p in self.cached_scenes()]}]
+
     def sample(self, job: SampleJob, previous: Sample | None = None, history: History | None = None) -> Sample:
         sampler = self.sampler(job.scene_path)
         if previous is None:
@@ -104,6 +114,7 @@ class LocalRenderer:
         else:
             sample = sampler.refine(previous, job.spp)  # keeps previous's prior: at rest, the exact progressive average
         sample.denoiser = job.denoise
+        self.jobs += 1
         return sample.finish()
 
     def encode(self, sample: Sample, scene: str) -> EncodedFrame:
@@ -178,6 +189,14 @@ class RenderService:
     def live_pending(self) -> int:
         """Live jobs in hand: rendering or waiting (not bounded by capacity)."""
         return sum(1 for w in self._futures if w.live)
+
+    def status(self) -> dict:
+        """The renderer's workers (where it lists them) and what waits for them (GET /api/workers)."""
+        listed = getattr(self.renderer, "workers", None)
+        return {"renderer": type(self.renderer).__name__, "threads": self.workers,
+                "workers": listed() if callable(listed) else [],
+                "queue": {"live": self._queue.live_count, "stills": self._queue.still_count, "running": self._running},
+                "dashboard": getattr(self.renderer, "dashboard_url", None)}
 
     @property
     def rendering(self) -> bool:

@@ -18,7 +18,7 @@ from srssis import __version__, paths
 from srssis.render.service import RenderService
 from srssis.scene import registry
 from srssis.serve.catalog import SceneCatalog, UnknownScene
-from srssis.serve.routes import pages, sample, scenes, session
+from srssis.serve.routes import docs, pages, sample, scenes, session, workers
 from srssis.serve.routes import OPERATOR
 from srssis.serve.rtc_compat import use_ice_hosts
 from srssis.serve.security import clip, default_hosts, install, validation_errors
@@ -60,14 +60,16 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: Rend
         await sessions.close_all()
         service.close()
 
-    app = FastAPI(title="SRSSIS-web", version=__version__, lifespan=lifespan)
+    # docs_url, redoc_url: FastAPI's pages load their scripts from a CDN (blank offline); /docs is routes/docs.py's
+    app = FastAPI(title="SRSSIS-web", version=__version__, lifespan=lifespan, docs_url=None, redoc_url=None)
     app.state.catalog, app.state.render_service, app.state.sessions = catalog, service, sessions
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(UnknownScene, _unknown_scene)
     install(app, operator_token, default_hosts() if allowed_hosts is None else allowed_hosts, allowed_origins)
-    for module in (pages, scenes, session):
+    for module in (pages, scenes, session, docs):
         app.include_router(module.router)
     app.include_router(sample.router, dependencies=[OPERATOR])  # a still costs render time: the operator's
+    app.include_router(workers.router, dependencies=[OPERATOR])  # it names hosts and processes: the operator's
     for url, folder in STATIC_MOUNTS.items():
         if folder.is_dir():
             app.mount(url, StaticFiles(directory=folder), name=url.strip("/"))

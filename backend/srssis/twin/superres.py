@@ -33,6 +33,8 @@ class Params:
     outer_distance_px: float = field(default_factory=lambda: _defaults()["outer_distance_px"])
     outer_weight: float = field(default_factory=lambda: _defaults()["outer_weight"])
     interpolate: bool = field(default_factory=lambda: _defaults()["interpolate"])
+    conditional: bool = field(default_factory=lambda: _defaults()["conditional"])
+    ring_bound_margin: float = field(default_factory=lambda: _defaults()["ring_bound_margin"])
     no_weight_epsilon: float = field(default_factory=lambda: _defaults()["no_weight_epsilon"])
     # the albedo's footprint taps (srssis.twin.footprint)
     texture_taps: int = field(default_factory=lambda: _defaults()["texture_taps"])
@@ -70,6 +72,37 @@ class ViewBuffers:
     covered: np.ndarray  # (H, W) bool: geometry under the pixel centre
 
 
+def _sign_not_zero(v):
+    return np.where(v >= 0, 1.0, -1.0)
+
+
+def oct_encode(n: np.ndarray) -> np.ndarray:
+    """Unit vectors (..., 3) -> octahedral (..., 2) in [-1, 1] (web/shaders/packing.glsl)."""
+    n = np.asarray(n, np.float64)
+    p = n[..., :2] / np.maximum(np.abs(n).sum(-1, keepdims=True), 1e-30)
+    folded = (1.0 - np.abs(p[..., ::-1])) * _sign_not_zero(p)
+    return np.where(n[..., 2:3] >= 0, p, folded)
+
+
+def oct_decode(e: np.ndarray) -> np.ndarray:
+    e = np.asarray(e, np.float64)
+    z = 1.0 - np.abs(e[..., 0]) - np.abs(e[..., 1])
+    xy = np.where((z < 0)[..., None], (1.0 - np.abs(e[..., ::-1])) * _sign_not_zero(e), e)
+    v = np.concatenate([xy, z[..., None]], -1)
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-30)
+
+
+def pack_sample(sample: SampleFrame) -> SampleFrame:
+    """The sample as the SR pass reads it (web/shaders/sample_pack.frag.glsl): depth as is (float32),
+    the normal through octahedral 2 x 16-bit unorm, the irradiance through half floats."""
+    g = sample.gbuffer.astype(np.float64)
+    unorm = np.rint(np.clip(oct_encode(g[..., :3]) * 0.5 + 0.5, 0.0, 1.0) * 65535.0)
+    normal = oct_decode(unorm / 65535.0 * 2.0 - 1.0)
+    gbuffer = np.concatenate([normal, sample.gbuffer[..., 3:4].astype(np.float64)], -1)
+    irradiance = np.asarray(sample.irradiance).astype(np.float16).astype(np.float64)
+    return SampleFrame(camera=sample.camera, irradiance=irradiance, gbuffer=gbuffer, mean_irradiance=sample.mean_irradiance)
+
+
 def inner_offsets() -> np.ndarray:
     return np.array([(dx, dy) for dy in (-1, 0, 1) for dx in (-1, 0, 1)])
 
@@ -105,54 +138,91 @@ def _reproject(cam: Camera, size, position):
     return u, depth, toward, inside
 
 
-def _edge_stop(n_s, d_s, n_p, d_p, cos_view, params: Params):
-    """eq. 7 × eq. 8. A back-facing sample normal counts as dot = 0 (the power of a negative dot
-    would otherwise weigh opposite faces fully)."""
+def depth_scale(cos_view, params: Params):
+    """eq. 8's 1 / (depth_base + depth_slope * angle): once per pixel and sample (the angle between
+    the normal and the view direction is the pixel's), not per tap."""
+    return 1.0 / (params.depth_base + params.depth_slope * np.arccos(cos_view))
+
+
+def _edge_stop(n_s, d_s, n_p, d_p, scale, params: Params):
+    """eq. 7 × eq. 8, `scale` the pixel's `depth_scale`. A back-facing sample normal counts as
+    dot = 0 (the power of a negative dot would otherwise weigh opposite faces fully)."""
     w_n = np.maximum(params.normal_floor, np.maximum((n_s * n_p).sum(-1), 0.0) ** params.normal_power)
-    w_d = np.exp(-np.abs(d_s - d_p) / (params.depth_base + params.depth_slope * np.arccos(cos_view)))
+    w_d = np.exp(-np.abs(d_s - d_p) * scale)
     return w_n * w_d
 
 
-def _gather_sum(sample: SampleFrame, base, offsets, spatial, ctx, params):
+def _tap(sample: SampleFrame, s, spatial, ctx, params, where=None):
+    """One tap per pixel at texel s (N, 2): its weight (0 outside the frame, on a texel without
+    geometry, or where `where` is False) and the texel's irradiance."""
     w_img, h_img = sample.size
-    n_p, d_p, cos_view, inside = ctx
+    n_p, d_p, depth_scale, inside = ctx
+    ok = inside & (s[:, 0] >= 0) & (s[:, 0] < w_img) & (s[:, 1] >= 0) & (s[:, 1] < h_img)
+    if where is not None:
+        ok &= where
+    sx, sy = np.clip(s[:, 0], 0, w_img - 1), np.clip(s[:, 1], 0, h_img - 1)
+    g = sample.gbuffer[sy, sx].astype(np.float64)
+    ok &= g[:, 3] > 0
+    w = np.where(ok, spatial * _edge_stop(g[:, :3], g[:, 3], n_p, d_p, depth_scale, params), 0.0)
+    return w, sample.irradiance[sy, sx]
+
+
+def ring_tap_bound(params: Params) -> float:
+    """The most one outer tap can weigh: its flat spatial weight times eq. 7's most (1, or the
+    floor if above it) times eq. 8's (1), with a margin for float rounding of a dot product of unit
+    vectors, the squarings and exp (each within a few ulp of 1)."""
+    return params.outer_weight * max(1.0, params.normal_floor) * params.ring_bound_margin
+
+
+def _ring_sum(sample, base, offsets, w_inner, ctx, params, conditional: bool, stats: dict | None):
+    """The outer ring's weight and weighted irradiance, tap by tap as the shader sums them. With
+    `conditional`, a pixel stops before tap k once its sum so far plus what the remaining taps
+    could add at most (`ring_tap_bound` each) is at most the inner weight: its ring can then no
+    longer outweigh the inner window (Alg. 1's test `w_o > w_i`), so the result is the same as the
+    full ring's, and its partial sum stays <= w_i, so it fails that test too."""
     wsum = np.zeros(len(base))
     isum = np.zeros((len(base), 3))
+    active = np.ones(len(base), bool)
+    bound = ring_tap_bound(params)
+    taps = np.zeros(len(base), np.int64)
     for k, off in enumerate(offsets):
-        s = base + off
-        ok = inside & (s[:, 0] >= 0) & (s[:, 0] < w_img) & (s[:, 1] >= 0) & (s[:, 1] < h_img)
-        sx, sy = np.clip(s[:, 0], 0, w_img - 1), np.clip(s[:, 1], 0, h_img - 1)
-        g = sample.gbuffer[sy, sx].astype(np.float64)
-        ok &= g[:, 3] > 0
-        w = np.where(ok, spatial[:, k] * _edge_stop(g[:, :3], g[:, 3], n_p, d_p, cos_view, params), 0.0)
+        if conditional:
+            active &= ~(wsum + (len(offsets) - k) * bound <= w_inner)
+        w, irr = _tap(sample, base + off, params.outer_weight, ctx, params, where=active)
         wsum += w
-        isum += w[:, None] * sample.irradiance[sy, sx]
+        isum += w[:, None] * irr
+        taps += active
+    if stats is not None:
+        stats["ring_taps"] = taps
     return wsum, isum
 
 
-def filter_sample(view: ViewBuffers, sample: SampleFrame, scale: float, params: Params):
-    """Alg. 1 for every covered pixel: (irradiance (H, W, 3), class (H, W) of NONE/INNER/OUTER)."""
+def filter_sample(view: ViewBuffers, sample: SampleFrame, scale: float, params: Params, where=None, stats: dict | None = None):
+    """Alg. 1 for every covered pixel (and where `where` (H, W) allows): (irradiance (H, W, 3),
+    class (H, W) of NONE/INNER/OUTER), on the sample as packed for the shader (`pack_sample`).
+    `stats`, if given, gets per pixel filtered the ring taps it evaluated ("ring_taps", flat)."""
+    sample = pack_sample(sample)
     H, W = view.covered.shape
-    mask = view.covered.ravel()
+    mask = view.covered.ravel() if where is None else view.covered.ravel() & np.asarray(where).ravel()
     pos = view.position.reshape(-1, 3)[mask].astype(np.float64)
     n_p = view.normal.reshape(-1, 3)[mask].astype(np.float64)
     u, d_p, toward, inside = _reproject(sample.camera, sample.size, pos)
     cos_view = np.clip((n_p * toward).sum(-1), -1.0, 1.0)
     base = np.floor(u).astype(np.int64)
-    ctx = (n_p, d_p, cos_view, inside)
+    ctx = (n_p, d_p, depth_scale(cos_view, params), inside)
 
-    inner = inner_offsets()
-    delta = u[:, None, :] - (base[:, None, :] + inner[None] + 0.5)
-    spatial = _window_gaussian(delta[..., 0], params.sigma) * _window_gaussian(delta[..., 1], params.sigma)
-    w_i, i_i = _gather_sum(sample, base, inner, spatial, ctx, params)
+    w_i, i_i = np.zeros(len(base)), np.zeros((len(base), 3))
+    for off in inner_offsets():  # the window's weights are separable: 3 per axis
+        d = u - (base + off + 0.5)
+        w, irr = _tap(sample, base + off, _window_gaussian(d[:, 0], params.sigma) * _window_gaussian(d[:, 1], params.sigma), ctx, params)
+        w_i += w
+        i_i += w[:, None] * irr
 
     eps = params.no_weight_epsilon
     cls = np.where(w_i > eps, INNER, NONE)
     w, i = w_i, i_i
     if params.outer:
-        outer = outer_offsets(scale, params)
-        flat = np.full((len(base), len(outer)), params.outer_weight)
-        w_o, i_o = _gather_sum(sample, base, outer, flat, ctx, params)
+        w_o, i_o = _ring_sum(sample, base, outer_offsets(scale, params), w_i, ctx, params, params.conditional, stats)
         engaged = (w_o > w_i) & (w_o > eps)
         w = np.where(engaged, w_i + w_o, w_i)
         i = np.where(engaged[:, None], i_i + i_o, i_i)
@@ -167,18 +237,25 @@ def filter_sample(view: ViewBuffers, sample: SampleFrame, scale: float, params: 
 
 
 def blend_samples(view: ViewBuffers, older: SampleFrame | None, newer: SampleFrame, scale: float,
-                  params: Params, alpha: float = 1.0, background=(0.0, 0.0, 0.0)):
+                  params: Params, alpha: float = 1.0, background=(0.0, 0.0, 0.0), stats: dict | None = None):
     """eq. 11–12 and the final blend. Returns (colour (H, W, 3) linear, irradiance, class of the
     newer sample). A sample without weight falls back to the other; both empty → the newer
-    sample's mean irradiance (a flat estimate, never black noise)."""
+    sample's mean irradiance (a flat estimate, never black noise). With `params.conditional` the
+    older sample is filtered only where its estimate is used: where interpolation weighs it
+    (alpha < 1) or the newer sample found no support. `stats` (optional) gets the fraction of
+    covered pixels that filtered the older sample ("older_fraction")."""
     i_new, c_new = filter_sample(view, newer, scale, params)
     has_new = c_new != NONE
+    a = float(np.clip(alpha, 0.0, 1.0)) if params.interpolate and older is not None else 1.0
     if older is not None:
-        i_old, c_old = filter_sample(view, older, scale, params)
+        needed = ~has_new | (a < 1.0) if params.conditional else np.ones_like(has_new)
+        i_old, c_old = filter_sample(view, older, scale, params, where=needed)
         has_old = c_old != NONE
     else:
+        needed = np.zeros_like(has_new)
         i_old, has_old = np.zeros_like(i_new), np.zeros_like(has_new)
-    a = float(np.clip(alpha, 0.0, 1.0)) if params.interpolate and older is not None else 1.0
+    if stats is not None:
+        stats["older_fraction"] = float((needed & view.covered).sum() / max(view.covered.sum(), 1))
     both = has_new & has_old
     irr = np.where(both[..., None], (1 - a) * i_old + a * i_new,
                    np.where(has_new[..., None], i_new, np.where(has_old[..., None], i_old, np.asarray(newer.mean_irradiance, np.float64))))

@@ -36,7 +36,7 @@ def test_constant_irradiance_is_reproduced_exactly():
     irr, cls = filter_sample(_view_of(pos), sample, 2, Params())
     inside = cls != NONE
     assert inside.mean() > 0.95
-    np.testing.assert_allclose(irr[inside], 0.7, rtol=1e-12)
+    np.testing.assert_allclose(irr[inside], np.float16(0.7), rtol=1e-12)  # as packed: a half float
 
 
 def test_smooth_irradiance_is_interpolated_closely():

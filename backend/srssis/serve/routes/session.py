@@ -41,7 +41,8 @@ async def open_session(body: SessionRequest, request: Request, catalog: Catalog,
     """Signalling, step 1: a session, its secret and the server's SDP offer (video track + data channel)."""
     path = await run_in_threadpool(catalog.path, body.scene)
     if sessions.full():
-        raise HTTPException(status_code=503, detail=f"too many live sessions ({sessions.max_sessions}); try again later")
+        raise HTTPException(status_code=503, detail=f"too many live sessions ({sessions.max_sessions}); try again later",
+                            headers={"Retry-After": str(PROTOCOL["limits"]["session"]["retry_after_s"])})
     client = client_address(request)
     if sessions.full_for(client):
         raise HTTPException(status_code=429, detail=f"this client has {sessions.max_per_client} live sessions open; close one first",

@@ -10,6 +10,7 @@ import logging
 import os
 import time
 import uuid
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
@@ -18,7 +19,7 @@ import numpy as np
 from srssis.render import denoise as denoising
 from srssis.render.accumulate import History
 from srssis.render.sampler import spp_within
-from srssis.render.service import SampleJob
+from srssis.render.service import NoWorkers, SampleJob
 from srssis.serve import protocol
 from srssis.serve.protocol import BadMessage
 from srssis.serve.session.framing import VideoOut
@@ -29,6 +30,8 @@ from srssis.serve.session.peer import Peer
 from srssis.serve.session.scheduler import Render, Scheduler
 
 log = logging.getLogger(__name__)
+
+NO_WORKERS_RETRY_S = 1.0  # with no render worker up (srssis.render.ray_workers), a session asks again this often
 
 # Every session's video encoding, off the event loop: a few threads made once and kept (asyncio's
 # default executor grows by one thread whenever all are busy, so its size after a soak depended on
@@ -51,6 +54,8 @@ class LiveSession:
         self.messages, self.errors = MessageRate(), ErrorLimiter()
         self.started = time.monotonic()
         self.watchdog = Watchdog()
+        self.heard: Counter = Counter()  # messages by type, for the log line of a session that never went live
+        self.last_refusal = ""
         self.keyframe_requested = False
         self.history: History | None = None  # the last sample sent, for the next one to accumulate onto
         self.closed = False
@@ -97,7 +102,10 @@ class LiveSession:
             try:
                 message = protocol.parse_up(raw)
             except BadMessage as exc:
+                self.heard["refused"] += 1
+                self.last_refusal = str(exc)[:300]
                 return self._reject(str(exc))
+            self.heard[message.type] += 1
             if isinstance(message, protocol.PoseMessage):
                 self.watchdog.heard(pose=True)
             if self.scheduler.receive(message):
@@ -137,7 +145,14 @@ class LiveSession:
                 step = self.scheduler.next(keyframe_due=self.video.keyframe_due)
                 if step is None:
                     continue  # converged: quiet until the pose or the options change
-                sample = await self._render(step) if isinstance(step, Render) else step.sample
+                try:
+                    sample = await self._render(step) if isinstance(step, Render) else step.sample
+                except NoWorkers as exc:  # every render worker is gone: say so, and try again shortly
+                    log.warning("session %s: %s", self.id, exc)
+                    self._reject(str(exc))
+                    await asyncio.sleep(NO_WORKERS_RETRY_S)
+                    self._wake.set()
+                    continue
                 if self.closed:
                     continue
                 self.scheduler.sent(sample, step)
@@ -195,8 +210,15 @@ class LiveSession:
                 task.cancel()
         self.scheduler.sample = self.history = None  # their arrays can go now
         # what it got to, for the rare session that connects and never delivers a frame
+        try:
+            rtp = await self.peer.rtp_sent()
+        except Exception:  # noqa: BLE001 - only for the log line
+            rtp = None
         reached = (f"{time.monotonic() - self.started:.1f} s; connection {self.peer.connection_state}, channel "
-                   f"{self.peer.channel_state}, pose {'received' if self.scheduler.pose else 'never received'}")
+                   f"{self.peer.channel_state}, pose {'received' if self.scheduler.pose else 'never received'}, "
+                   f"RTP packets sent {rtp if rtp is not None else 'none (sender not started)'}, "
+                   f"messages heard {dict(self.heard) or 'none'}"
+                   + (f", the last refused: {self.last_refusal}" if self.last_refusal else ""))
         try:
             await self.peer.close()
         finally:

@@ -85,6 +85,17 @@ class Peer:
         None where it cannot be read."""
         return self._activity() if self._activity is not None else None
 
+    async def rtp_sent(self) -> int | None:
+        """RTP packets of the video track sent so far (aiortc's outbound-rtp stats); None before
+        the sender has started."""
+        if self.pc is None:
+            return None
+        for transceiver in self.pc.getTransceivers():
+            for stats in (await transceiver.sender.getStats()).values():
+                if stats.type == "outbound-rtp":
+                    return stats.packetsSent
+        return None
+
     def _on_state(self) -> None:
         if self.pc.connectionState in GONE:
             self.on_gone()

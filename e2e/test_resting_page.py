@@ -1,0 +1,67 @@
+"""A resting page draws no frames (issue 12): no new sample, no camera move, no option change, no
+draw (window.srssis.stats.framesDrawn counts the frames drawn on the canvas). Still and live."""
+
+import time
+
+import pytest
+
+from srssis.bench.client import open_client, sample_message
+from srssis.render.sampler import Sampler
+from srssis.scene import registry
+from srssis.scene.gltf import load_gltf
+
+SCENE, W, H, SCALE = "cornell", 96, 72, 2
+
+
+def _drawn(page) -> int:
+    return page.evaluate("() => window.srssis.stats.framesDrawn")
+
+
+def _rests(page, seconds=1.5) -> int:
+    """Waits for the page to settle, then holds that it draws nothing for `seconds`."""
+    time.sleep(0.3)
+    before = _drawn(page)
+    time.sleep(seconds)
+    after = _drawn(page)
+    assert after == before, f"{after - before} frames drawn at rest"
+    return after
+
+
+@pytest.mark.parametrize("ui", [0, 1])
+def test_a_resting_page_draws_no_frames(page, server, ui):
+    data = load_gltf(registry.builtin_path(SCENE))
+    sample = Sampler(data).render(data.poses["default"].with_aspect(W / H), W // SCALE, H // SCALE, spp=4, seed=0)
+    open_client(page, server, scene=SCENE, width=W, height=H, scale=SCALE, ui=ui)
+    page.evaluate("(m) => window.srssis.loadSample(m)", sample_message(sample, SCENE))
+    page.evaluate("() => window.srssis.renderFrame()")
+    rested = _rests(page)
+    assert rested >= 1
+    camera = page.evaluate("() => window.srssis.getCamera()")
+    camera["fov"] = camera["fov"] * 0.9
+    page.evaluate("(c) => window.srssis.setCamera(c)", camera)  # a camera move: a frame, then rest
+    page.evaluate("() => window.srssis.renderFrame()")
+    moved = _rests(page)
+    assert moved > rested
+    page.evaluate("() => window.srssis.setOptions({outer: false})")  # an option change: the same
+    page.evaluate("() => window.srssis.renderFrame()")
+    assert _rests(page) > moved
+
+
+def test_a_converged_live_session_draws_no_frames(page, server):
+    open_client(page, server, scene=SCENE, width=W, height=H, scale=SCALE, maxspp=16)
+    page.evaluate("() => window.srssis.connect()")
+    deadline = time.monotonic() + 90
+    while page.evaluate("() => window.srssis.stats.samplesReceived") < 1:
+        assert time.monotonic() < deadline, "no live frame"
+        time.sleep(0.3)
+    # the session refines to maxSpp, then sends nothing; interpolation ends one interval later
+    settled = None
+    while time.monotonic() < deadline:
+        received = page.evaluate("() => window.srssis.stats.samplesReceived")
+        time.sleep(2.0)
+        if page.evaluate("() => window.srssis.stats.samplesReceived") == received:
+            settled = received
+            break
+    assert settled is not None, "the session never converged"
+    _rests(page, seconds=2.0)
+    page.evaluate("() => window.srssis.disconnect()")
