@@ -48,20 +48,15 @@ def test_a_resting_page_draws_no_frames(page, server, ui):
 
 
 def test_a_converged_live_session_draws_no_frames(page, server):
+    """Once the session has refined its view to maxSpp it sends nothing new (only the last sample
+    again, as a keyframe, now and then): after the interpolation's last interval the page rests."""
     open_client(page, server, scene=SCENE, width=W, height=H, scale=SCALE, maxspp=16)
     page.evaluate("() => window.srssis.connect()")
     deadline = time.monotonic() + 90
-    while page.evaluate("() => window.srssis.stats.samplesReceived") < 1:
-        assert time.monotonic() < deadline, "no live frame"
+    while page.evaluate("() => window.srssis.stats.historySpp") < 16:
+        assert time.monotonic() < deadline, f"not converged: {page.evaluate('() => window.srssis.stats')}"
         time.sleep(0.3)
-    # the session refines to maxSpp, then sends nothing; interpolation ends one interval later
-    settled = None
-    while time.monotonic() < deadline:
-        received = page.evaluate("() => window.srssis.stats.samplesReceived")
-        time.sleep(2.0)
-        if page.evaluate("() => window.srssis.stats.samplesReceived") == received:
-            settled = received
-            break
-    assert settled is not None, "the session never converged"
-    _rests(page, seconds=2.0)
+    interval = page.evaluate("() => window.srssis.app.viewStats.sampleInterval") or 0
+    time.sleep(min(interval / 1000, 10))  # the interpolation toward the last sample ends
+    _rests(page, seconds=5.0)  # several of the server's keyframe repeats
     page.evaluate("() => window.srssis.disconnect()")

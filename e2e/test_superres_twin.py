@@ -138,21 +138,22 @@ def test_albedo_and_filter_views(loaded):
 @pytest.mark.parametrize("alpha,interpolate", [(1.0, True), (0.4, True), (0.4, False)])
 def test_skipped_work_changes_no_pixel(loaded, alpha, interpolate):
     """The conditional path (the older sample only where it is used, the outer ring stopped once it
-    can no longer outweigh the inner window; the depth pre-pass) against the always-on path
-    (conditional off, no pre-pass) on the same fixed inputs: the same image, the same irradiance."""
+    can no longer outweigh the inner window) against the always-on path, and the depth pre-pass
+    against none, on the same fixed inputs: the same image, the same irradiance."""
     page = loaded
     shown = {}
-    for fast in (True, False):
+    for name, conditional, prepass in (("default", True, False), ("always", False, False), ("prepass", True, True)):
         page.evaluate("(o) => window.srssis.setOptions(o)", {"outer": True, "interpolate": interpolate, "alpha": alpha, "view": "final",
-                                                            "conditional": fast, "prepass": fast})
+                                                            "conditional": conditional, "prepass": prepass})
         page.evaluate("() => window.srssis.renderFrame()")
-        shown[fast] = read_pixels(page)[..., :3], read_buffer(page, "irradiance")[..., :3]
-    page.evaluate("() => window.srssis.setOptions({conditional: true, prepass: true})")
-    (fast_image, fast_irr), (full_image, full_irr) = shown[True], shown[False]
-    assert fast_irr.max() > 0
-    np.testing.assert_array_equal(fast_image, full_image)
-    # mix(i0, i1, 1) as i0 + (i1 - i0) may round i1 by an ulp of i0
-    np.testing.assert_allclose(fast_irr, full_irr, rtol=1e-6, atol=1e-6 * full_irr.max())
+        shown[name] = read_pixels(page)[..., :3], read_buffer(page, "irradiance")[..., :3]
+    page.evaluate("() => window.srssis.setOptions({conditional: true, prepass: false})")  # the defaults
+    image, irr = shown["default"]
+    assert irr.max() > 0
+    for other in ("always", "prepass"):
+        np.testing.assert_array_equal(image, shown[other][0])
+        # mix(i0, i1, 1) as i0 + (i1 - i0) may round i1 by an ulp of i0
+        np.testing.assert_allclose(irr, shown[other][1], rtol=1e-6, atol=1e-6 * irr.max())
 
 
 def test_the_conditional_work_is_skipped_on_real_samples(loaded):

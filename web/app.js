@@ -115,6 +115,8 @@ export class App {
   // A frame whose own code named its metadata.
   onLiveFrame(texture, message) {
     const pixel = this.options.mode === 'pixel';
+    // the sample shown, sent again (a keyframe the server repeats at rest): nothing new to draw
+    if (JSON.stringify(message.meta) === JSON.stringify((pixel ? this.pixelFrame : this.samples.newer)?.meta)) return;
     const arrival = performance.now();
     const interval = pixel && this.pixelFrame ? arrival - this.pixelFrame.arrival : undefined; // between pixel frames
     if (pixel) this.pixelFrame = { texture, meta: message.meta, arrival };

@@ -68,6 +68,8 @@ class Pipeline {
     this.samples = new SampleStore(this.decodePass, this.gbufferPass);
     this.framesDrawn = 0; // frames drawn on the canvas (drawFinal, drawPixels): a resting page draws none
     this.srPass.setParams(superresDefaults(constants));
+    renderer.initRenderTarget(this.packPass.target); // bound before any sample: three's float stand-in would fail every draw
+    this.setSamples();
     // the references average textures over each pixel: trilinear alone blurs or aliases more
     const anisotropy = renderer.capabilities.getMaxAnisotropy();
     this.srPass.materials.forEach((m) => ['map', 'emissiveMap'].forEach((k) => {
@@ -83,7 +85,7 @@ class Pipeline {
   }
 
   // Any of the filter constants, `scale` (the magnification), `alpha` (interpolation) and `prepass`
-  // (false: the SR pass without its depth pre-pass, every rasterized fragment shaded).
+  // (true: the SR pass after a depth pre-pass, only the front-most fragments shaded).
   setOptions(options) {
     this.srPass.setParams(options);
     if ('scale' in options) this.srPass.setMagnification(options.scale);

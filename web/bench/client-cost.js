@@ -2,11 +2,10 @@
 // on one canvas, in one page, timed interleaved so that machine noise hits all of them alike.
 //
 //   srssis    the SRSSIS client's per-frame work, from the app's own pipeline (web/pipeline.js):
-//             SuperResolutionPass (depth pre-pass, then the forward pass, joint bilateral + outer
-//             filter of two decoded samples, MSAA as the app configures it) into its MSAA target,
-//             then PresentPass.
-//   srssis_one_pass (only when asked for) the same without the depth pre-pass: every rasterized
-//             fragment shaded, overdrawn ones too.
+//             SuperResolutionPass (forward pass, joint bilateral + outer filter of two decoded
+//             samples, MSAA as the app configures it) into its MSAA target, then PresentPass.
+//   srssis_prepass (only when asked for) the same after a depth pre-pass: only the front-most
+//             fragments shaded, at the cost of a second raster of the scene.
 //   unlit     the cheapest rasterizer client: the glTF's base colour and map (MeshBasicMaterial) in
 //             a forward pass into a target made like the SR pass's one, then three.js's OutputPass.
 //   standard  three.js lighting the scene itself: the GLTFLoader's MeshStandardMaterials, the glTF's
@@ -37,7 +36,7 @@ import { rendererInfo, timeMethods } from './timing.js';
 
 export const METHODS = {
   srssis: 'srssis (SR + present)',
-  srssis_one_pass: 'srssis (SR + present), no depth pre-pass',
+  srssis_prepass: 'srssis (SR + present), depth pre-pass',
   unlit: 'unlit albedo forward',
   standard: 'three.js MeshStandardMaterial, 8 shadowed lights',
   standard_static: 'three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps',
@@ -107,7 +106,7 @@ class Bench {
     if (!method.startsWith('srssis')) return this.baselines.draw(r, method, this.camera);
     r.toneMapping = THREE.NoToneMapping; // the app leaves three.js's defaults
     r.shadowMap.enabled = false;
-    this.pipeline.srPass.setPrepass(method === 'srssis'); // render state only: no new program
+    this.pipeline.srPass.setPrepass(method === 'srssis_prepass'); // render state only: no new program
     this.pipeline.drawFinal({ camera: this.camera, alpha: this.alpha }); // view 'final', no live session
   }
 

@@ -1,9 +1,11 @@
 // Super-resolution forward pass: the scene rasterized at display resolution with MSAA, every
 // visible fragment lit by the joint bilateral filter of the two latest samples' irradiance. The pass
 // draws a scene of its own: the glTF scene's static meshes merged, one per material (merge.js),
-// each with its ShaderMaterial. A depth pre-pass first (a trivial fragment shader), then the SR
-// shader with depth test <=: each pixel's samples are shaded once, by the front-most surface, not
-// once per overdrawn layer (the same image: the same vertex shader, its gl_Position invariant).
+// each with its ShaderMaterial. Optionally (`prepass`, off by default) a depth pre-pass first (a
+// trivial fragment shader), then the SR shader with depth test <=, so that only the front-most
+// surface is shaded (the same image: the same vertex shader, its gl_Position invariant). Measured
+// in SwiftShader (Table 3) it costs more than the overdraw it saves in every bench scene: there the
+// raster, not the shading of hidden fragments, dominates what a second pass adds.
 import * as THREE from 'three';
 import { shaderSource } from '../shaders.js';
 import { readTargetFloats } from '../readback.js';
@@ -40,14 +42,28 @@ function sampleUniforms() {
     samplePosition: { value: [new THREE.Vector3(), new THREE.Vector3()] },
   });
   for (const name of Object.values(PARAM_UNIFORMS)) u[name] = { value: 0 };
-  u.normalSquarings = { value: -1 };
+  u.ringOffsets = { value: new Array(32).fill(0) };
   return u;
 }
 
-// normal_power as squarings (2^k, k <= 16), or -1 (pow)
+// normal_power as squarings (2^k, k <= 6: the shader's NORMAL_SQUARINGS), or -1 (pow)
 function squarings(power) {
   const k = Math.log2(power);
-  return power >= 1 && Number.isInteger(k) && k <= 16 ? k : -1;
+  return power >= 1 && Number.isInteger(k) && k <= 6 ? k : -1;
+}
+
+// The outer ring's offsets (twin: outer_offsets): diamonds at Manhattan distance R and R / 2 texels,
+// R = outer_distance_px / magnification, rounded half to even as the twin's round, at least 4.
+function ringOffsets(distancePx, magnification, out) {
+  const x = distancePx / magnification;
+  const rounded = Math.abs(x % 1) === 0.5 ? 2 * Math.round(x / 2) : Math.round(x);
+  const reach = Math.max(4, rounded);
+  let k = 0;
+  for (const r of [reach, Math.floor(reach / 2)]) {
+    const h = Math.max(1, Math.floor(r / 2));
+    for (const v of [r, 0, -r, 0, 0, r, 0, -r, h, r - h, -h, r - h, h, h - r, -h, h - r]) out[k++] = v;
+  }
+  return out;
 }
 
 export class SuperResolutionPass {
@@ -56,8 +72,7 @@ export class SuperResolutionPass {
   constructor(scene, shaders) {
     [this.vertexShader, this.fragmentShader, this.depthShader] = SuperResolutionPass.shaders.map((n) => shaderSource(shaders, n, SuperResolutionPass));
     this.uniforms = sampleUniforms();
-    this.params = {};
-    this.prepass = true;
+    this.prepass = false;
     this.materials = new Map(); // glTF material -> its ShaderMaterial
     this.depthMaterials = new Map(); // side -> the pre-pass's material
     this.view = new THREE.Scene(); // the SR shader's meshes
@@ -99,7 +114,7 @@ export class SuperResolutionPass {
         vertexShader: this.vertexShader,
         fragmentShader: this.fragmentShader,
         side: source.side,
-        defines: { HAS_MAP: source.map ? 1 : 0, HAS_EMISSIVE_MAP: source.emissiveMap ? 1 : 0 }, // a program per kind: no masked texture code
+        defines: { HAS_MAP: source.map ? 1 : 0, HAS_EMISSIVE_MAP: source.emissiveMap ? 1 : 0, NORMAL_SQUARINGS: squarings(this.uniforms.normalPower.value) }, // a program per kind: no masked texture code
         depthWrite: !this.prepass, // the pre-pass wrote the depth; depth test <= keeps its surfaces
         uniforms: {
           ...this.uniforms,
@@ -116,13 +131,26 @@ export class SuperResolutionPass {
     return this.materials.get(source);
   }
 
-  // The filter constants (PARAM_UNIFORMS' keys) and `prepass` (false: one pass, every fragment shaded).
+  // The filter constants (PARAM_UNIFORMS' keys) and `prepass` (true: a depth pre-pass first).
   setParams(params) {
     for (const [key, name] of Object.entries(PARAM_UNIFORMS)) {
       if (key in params) this.uniforms[name].value = params[key];
     }
     if ('prepass' in params) this.setPrepass(!!params.prepass);
-    this.uniforms.normalSquarings.value = squarings(this.uniforms.normalPower.value);
+    this.updateDerived();
+  }
+
+  // What the shader takes precomputed: the ring's offsets (uniforms), the normal power's squarings
+  // (a define: a new program when it changes).
+  updateDerived() {
+    const u = this.uniforms;
+    ringOffsets(u.outerDistancePx.value, u.magnification.value, u.ringOffsets.value);
+    const sq = squarings(u.normalPower.value);
+    this.materials.forEach((m) => {
+      if (m.defines.NORMAL_SQUARINGS === sq) return;
+      m.defines.NORMAL_SQUARINGS = sq;
+      m.needsUpdate = true;
+    });
   }
 
   setPrepass(on) {
@@ -133,6 +161,7 @@ export class SuperResolutionPass {
 
   setMagnification(scale) {
     this.uniforms.magnification.value = scale;
+    this.updateDerived();
   }
 
   setAlpha(alpha) {

@@ -5,7 +5,8 @@
 // Work that cannot change the result is skipped (`conditional`): the older sample is filtered only
 // where it is used, the ring stops once it can no longer outweigh the inner window. Skipping is by
 // leaving loops (the samples, the taps), which a SIMD rasterizer such as SwiftShader does for a
-// whole quad at once; a branch's masked-off side it runs anyway.
+// whole quad at once; a branch's masked-off side it runs anyway. Per tap: one fetch, a few
+// multiplies for eq. 7, one exp2 for eq. 8; per pixel and sample one acos.
 // NumPy twin: backend/srssis/twin/superres.py (filter_sample, blend_samples), twin/footprint.py.
 precision highp float;
 precision highp int;
@@ -48,7 +49,6 @@ uniform float outerWeight;
 uniform float magnification;
 uniform bool interpolate;
 uniform bool conditional;    // skip work that changes no pixel
-uniform int normalSquarings; // normalPower = 2^normalSquarings, or -1: pow
 uniform float ringBoundMargin;
 uniform float alpha;
 uniform float noWeightEpsilon;
@@ -60,24 +60,56 @@ uniform int materialIndex;
 
 layout(location = 0) out vec4 outColor;
 
-const int INNER_TAPS = 9;
 const int RING_TAPS = 16;
+uniform ivec2 ringOffsets[RING_TAPS]; // the two sparse diamonds, at the magnification's reach (twin: outer_offsets)
 
-// eq. 7: max(floor, dot^power); a power of two by repeated squaring (exact, and far cheaper than
-// pow's exp2(log2())); a back-facing sample normal counts as dot = 0.
+// eq. 7: max(floor, dot^power), a back-facing sample normal as dot = 0; power 2^NORMAL_SQUARINGS
+// (a define of the program) by repeated squaring: exact, and far cheaper than pow's exp2(log2()).
 float normalWeight(float d) {
   float x = max(d, 0.0);
-  if (normalSquarings < 0) return max(normalFloor, pow(x, normalPower));
-  for (int k = 0; k < normalSquarings; k++) x *= x;
+#if NORMAL_SQUARINGS < 0
+  x = pow(x, normalPower);
+#endif
+#if NORMAL_SQUARINGS >= 1
+  x *= x;
+#endif
+#if NORMAL_SQUARINGS >= 2
+  x *= x;
+#endif
+#if NORMAL_SQUARINGS >= 3
+  x *= x;
+#endif
+#if NORMAL_SQUARINGS >= 4
+  x *= x;
+#endif
+#if NORMAL_SQUARINGS >= 5
+  x *= x;
+#endif
+#if NORMAL_SQUARINGS >= 6
+  x *= x;
+#endif
   return max(normalFloor, x);
 }
 
-// The two sparse diamonds (Manhattan distance r and r / 2 texels), 8 taps each (twin: outer_offsets).
-ivec2 ringTap(int k, int reach) {
-  int r = k < 8 ? reach : reach / 2;
-  int h = max(1, r / 2);
-  int j = k & 7; // (r, 0), (-r, 0), (0, r), (0, -r), (h, r - h), (-h, r - h), (h, h - r), (-h, h - r)
-  return j < 4 ? ivec2(j == 0 ? r : (j == 1 ? -r : 0), j == 2 ? r : (j == 3 ? -r : 0)) : ivec2((j & 1) == 0 ? h : -h, j < 6 ? r - h : h - r);
+// What a tap needs of its pixel and sample.
+struct Ctx {
+  ivec2 size;
+  int layer;
+  vec3 n;
+  float dp;
+  float depthScale2; // log2(e) / (depthBase + depthSlope * angle): eq. 8 as exp2, the angle the pixel's
+};
+
+// One tap (one fetch): its weight (0 outside the sample or on a texel without geometry) and weighted
+// irradiance added to the sums.
+void tap(Ctx c, ivec2 s, float spatial, inout float wsum, inout vec3 isum) {
+  bool inside = all(greaterThanEqual(s, ivec2(0))) && all(lessThan(s, c.size));
+  uvec4 texel = texelFetch(samples, ivec3(clamp(s, ivec2(0), c.size - 1), c.layer), 0);
+  float ds = uintBitsToFloat(texel.x);
+  vec3 ns = octDecode(unpackUnorm2x16(texel.y) * 2.0 - 1.0);
+  float w = inside && ds > 0.0 ? spatial * normalWeight(dot(ns, c.n)) * exp2(-abs(ds - c.dp) * c.depthScale2) : 0.0; // eq. 7 x eq. 8
+  wsum += w;
+  isum += w * vec3(unpackHalf2x16(texel.z), unpackHalf2x16(texel.w).x);
 }
 
 // Alg. 1 for sample k; returns the filter class, writes the irradiance estimate.
@@ -87,41 +119,40 @@ int filterSample(int k, vec3 P, vec3 n, out vec3 I) {
   if (clip.w <= 1e-6) return FILTER_NONE;
   vec3 ndc = clip.xyz / clip.w;
   if (abs(ndc.x) > 1.0 || abs(ndc.y) > 1.0) return FILTER_NONE;
-  ivec2 size = sampleSize[k];
-  int layer = sampleLayer[k];
-  vec2 u = (ndc.xy * 0.5 + 0.5) * vec2(size);
+  Ctx c;
+  c.size = sampleSize[k];
+  c.layer = sampleLayer[k];
+  c.n = n;
+  c.dp = -(sampleView[k] * vec4(P, 1.0)).z;
+  c.depthScale2 = 1.4426950408889634 / (depthBase + depthSlope * acos(clamp(dot(n, normalize(samplePosition[k] - P)), -1.0, 1.0)));
+  vec2 u = (ndc.xy * 0.5 + 0.5) * vec2(c.size);
   ivec2 base = ivec2(floor(u));
-  float dp = -(sampleView[k] * vec4(P, 1.0)).z;
-  // eq. 8's 1 / (depthBase + depthSlope * angle): the angle is the pixel's, once per sample
-  float depthScale = 1.0 / (depthBase + depthSlope * acos(clamp(dot(n, normalize(samplePosition[k] - P)), -1.0, 1.0)));
 
-  // the inner window's Gaussian is separable: 3 weights per axis, minus its value at 1.5 texels
+  // the inner window, its Gaussian separable (3 weights per axis, minus its value at 1.5 texels);
+  // written out: every pixel takes all 9 taps, a loop would only add its own cost
   float s2 = 2.0 * sigma * sigma, edge = exp(-2.25 / s2);
   vec2 d = u - (vec2(base) + 0.5);
   vec3 tx = d.x - vec3(-1.0, 0.0, 1.0), ty = d.y - vec3(-1.0, 0.0, 1.0);
   vec3 gx = max(exp(-tx * tx / s2) - edge, 0.0), gy = max(exp(-ty * ty / s2) - edge, 0.0);
-  int reach = max(4, int(roundEven(outerDistancePx / magnification)));
-  float tapBound = outerWeight * max(1.0, normalFloor) * ringBoundMargin; // the most a ring tap weighs (twin: ring_tap_bound)
-
-  // one loop over the inner window's taps, then the ring's: wi, ii the window's sums, wo, io the ring's
   float wi = 0.0, wo = 0.0;
   vec3 ii = vec3(0.0), io = vec3(0.0);
-  int taps = outerEnabled ? INNER_TAPS + RING_TAPS : INNER_TAPS;
-  for (int t = 0; t < taps; t++) {
-    bool inner = t < INNER_TAPS;
-    // conditional: the ring stops once it can no longer outweigh the inner window (twin: _ring_sum);
-    // its partial sum then stays <= wi, so Alg. 1's test below fails as the full ring's would
-    if (!inner && conditional && wo + float(INNER_TAPS + RING_TAPS - t) * tapBound <= wi) break;
-    int dx = t % 3 - 1, dy = t / 3 - 1;
-    ivec2 s = base + (inner ? ivec2(dx, dy) : ringTap(t - INNER_TAPS, reach));
-    float spatial = inner ? (dx < 0 ? gx.x : (dx == 0 ? gx.y : gx.z)) * (dy < 0 ? gy.x : (dy == 0 ? gy.y : gy.z)) : outerWeight;
-    bool inside = all(greaterThanEqual(s, ivec2(0))) && all(lessThan(s, size));
-    uvec4 texel = texelFetch(samples, ivec3(clamp(s, ivec2(0), size - 1), layer), 0);
-    float ds = uintBitsToFloat(texel.x);
-    vec3 ns = octDecode(unpackUnorm2x16(texel.y) * 2.0 - 1.0);
-    float w = inside && ds > 0.0 ? spatial * normalWeight(dot(ns, n)) * exp(-abs(ds - dp) * depthScale) : 0.0; // eq. 7 x eq. 8
-    vec3 irr = w > 0.0 ? vec3(unpackHalf2x16(texel.z), unpackHalf2x16(texel.w).x) : vec3(0.0);
-    if (inner) { wi += w; ii += w * irr; } else { wo += w; io += w * irr; }
+  tap(c, base + ivec2(-1, -1), gx.x * gy.x, wi, ii);
+  tap(c, base + ivec2(0, -1), gx.y * gy.x, wi, ii);
+  tap(c, base + ivec2(1, -1), gx.z * gy.x, wi, ii);
+  tap(c, base + ivec2(-1, 0), gx.x * gy.y, wi, ii);
+  tap(c, base, gx.y * gy.y, wi, ii);
+  tap(c, base + ivec2(1, 0), gx.z * gy.y, wi, ii);
+  tap(c, base + ivec2(-1, 1), gx.x * gy.z, wi, ii);
+  tap(c, base + ivec2(0, 1), gx.y * gy.z, wi, ii);
+  tap(c, base + ivec2(1, 1), gx.z * gy.z, wi, ii);
+
+  // the ring; conditional: it stops once it can no longer outweigh the inner window (twin:
+  // _ring_sum), its partial sum then <= wi, so Alg. 1's test below fails as the full ring's would
+  float tapBound = outerWeight * max(1.0, normalFloor) * ringBoundMargin; // the most a ring tap weighs (twin: ring_tap_bound)
+  int ring = outerEnabled ? RING_TAPS : 0;
+  for (int t = 0; t < ring; t++) {
+    if (conditional && wo + float(RING_TAPS - t) * tapBound <= wi) break;
+    tap(c, base + ringOffsets[t], outerWeight, wo, io);
   }
   int cls = wi > noWeightEpsilon ? FILTER_INNER : FILTER_NONE;
   float w = wi;

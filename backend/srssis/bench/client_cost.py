@@ -15,7 +15,7 @@ from srssis.bench.rows import ClientRow
 
 METHODS = {
     "srssis": "srssis (SR + present)",
-    "srssis_one_pass": "srssis (SR + present), no depth pre-pass",
+    "srssis_prepass": "srssis (SR + present), depth pre-pass",
     "unlit": "unlit albedo forward",
     "standard": "three.js MeshStandardMaterial, 8 shadowed lights",
     "standard_static": "three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps",

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from srssis.camera import Camera, project
-from srssis.twin.superres import INNER, NONE, OUTER, Params, SampleFrame, ViewBuffers, _window_gaussian, blend_samples, filter_sample, outer_offsets
+from srssis.twin.superres import (INNER, NONE, OUTER, Params, SampleFrame, ViewBuffers, _window_gaussian, blend_samples, filter_sample,
+                                  oct_decode, oct_encode, outer_offsets, pack_sample)
 
 
 def _wall_sample(cam: Camera, w, h, irradiance_fn, z=0.0):
@@ -30,13 +31,18 @@ def _view_of(pos, albedo=0.5):
 CAM = Camera.look_at((0.2, 0.1, 3.0), (0, 0, 0), fov=50, aspect=1.0)
 
 
+def _half(x: float) -> float:
+    """The irradiance as the shader reads it from the sample pack (a half float)."""
+    return float(np.float16(x))
+
+
 def test_constant_irradiance_is_reproduced_exactly():
     sample, _ = _wall_sample(CAM, 40, 40, lambda p: np.full(p.shape, 0.7))
     _, pos = _wall_sample(CAM, 80, 80, lambda p: np.zeros(p.shape))
     irr, cls = filter_sample(_view_of(pos), sample, 2, Params())
     inside = cls != NONE
     assert inside.mean() > 0.95
-    np.testing.assert_allclose(irr[inside], np.float16(0.7), rtol=1e-12)  # as packed: a half float
+    np.testing.assert_allclose(irr[inside], _half(0.7), rtol=1e-12)
 
 
 def test_smooth_irradiance_is_interpolated_closely():
@@ -66,7 +72,7 @@ def test_outer_ring_engages_only_where_the_inner_window_fails():
     pos = np.where(np.arange(80)[None, :, None] >= 32, pos_near, pos_wall)  # the near plane reaches further left
     irr, cls = filter_sample(_view_of(pos), sample, 2, Params(outer_weight=0.1, outer_distance_px=16))
     assert (cls[:, :24] == INNER).all()  # well-seen wall: the inner window wins
-    np.testing.assert_allclose(irr[:, :24], 0.3, rtol=1e-9)
+    np.testing.assert_allclose(irr[:, :24], _half(0.3), rtol=1e-9)
     disoccluded = cls[10:70, 34:44]  # near-plane pixels over sample texels of the wall, within reach
     assert (disoccluded == OUTER).mean() > 0.9
     assert irr[10:70, 34:44][disoccluded == OUTER].mean() > 0.6  # pulled toward the near plane's 0.9
@@ -79,15 +85,30 @@ def test_outer_offsets_scale_with_magnification():
     assert len(outer_offsets(6, p)) == 16
 
 
+def test_the_sample_pack_keeps_normals_within_a_few_thousandths_of_a_degree():
+    rng = np.random.default_rng(0)
+    n = rng.standard_normal((5000, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    np.testing.assert_allclose(oct_decode(oct_encode(n)), n, atol=1e-12)  # exact without quantization
+    g = np.concatenate([n, rng.random((5000, 1)) + 0.5], -1).astype(np.float32).reshape(50, 100, 4)
+    irradiance = rng.random((50, 100, 3)) * 10 + 1e-3
+    packed = pack_sample(SampleFrame(CAM, irradiance, g))
+    a, b = packed.gbuffer[..., :3], g[..., :3].astype(np.float64)
+    angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), (a * b).sum(-1)))
+    assert angle.max() < 5e-3
+    np.testing.assert_array_equal(packed.gbuffer[..., 3], g[..., 3])  # depth as it was
+    assert np.abs(packed.irradiance / irradiance - 1).max() <= 2.0**-11  # a half float's rounding
+
+
 def test_interpolation_and_fallbacks():
     old, _ = _wall_sample(CAM, 20, 20, lambda p: np.full(p.shape, 0.2))
     new, _ = _wall_sample(CAM, 20, 20, lambda p: np.full(p.shape, 0.6))
     _, pos = _wall_sample(CAM, 40, 40, lambda p: np.zeros(p.shape))
     view = _view_of(pos, albedo=1.0)
     colour, irr, _ = blend_samples(view, old, new, 2, Params(interpolate=True), alpha=0.25)
-    np.testing.assert_allclose(irr[20, 20], 0.2 * 0.75 + 0.6 * 0.25)
+    np.testing.assert_allclose(irr[20, 20], _half(0.2) * 0.75 + _half(0.6) * 0.25)
     _, irr_off, _ = blend_samples(view, old, new, 2, Params(interpolate=False), alpha=0.25)
-    np.testing.assert_allclose(irr_off[20, 20], 0.6)
+    np.testing.assert_allclose(irr_off[20, 20], _half(0.6))
     # a point outside both samples' frusta takes the newer sample's mean irradiance
     far = _view_of(np.full((2, 2, 3), [50.0, 0.0, 0.0]))
     _, irr_far, cls = blend_samples(far, old, new, 2, Params())
