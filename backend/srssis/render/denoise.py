@@ -6,7 +6,7 @@ OIDN's "RT" filter on the irradiance alone (HDR). Measured on cornell and room a
 1024 spp (shared/FACTS.md): white albedo + the sample's normals as auxiliary images, or the
 first-hit albedo + normals, scored 0.2–0.7 dB *below* colour alone, and the "RTLightmap" filter
 0.1–0.9 dB below; so no auxiliary images. Invalid pixels (rays that missed) are filled from
-their neighbours before the filter (a black background would bleed into the surfaces' edges)
+their nearest valid neighbour before the filter (a black background would bleed into the surfaces' edges)
 and are zero and invalid after it. The result is faded back to the raw estimate by paths per
 pixel (shared/constants.json `denoise`), so a converged sample keeps what it has.
 """
@@ -48,12 +48,14 @@ def fade_weight(spp) -> np.ndarray:
 
 
 def _filled(irradiance: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """The irradiance with every invalid pixel given the mean of its nearest valid ring."""
-    from srssis.render.sampler import fill_from_neighbours
+    """The irradiance with every invalid pixel given its nearest valid pixel's value: one distance
+    transform, where growing rings inward took 240 ms at 150² under a sky (one pass per ring)."""
+    from scipy import ndimage
 
     if valid.all() or not valid.any():
         return irradiance
-    return fill_from_neighbours(irradiance, valid, ~valid, iterations=max(irradiance.shape[:2]))
+    rows, cols = ndimage.distance_transform_edt(~valid, return_distances=False, return_indices=True)
+    return irradiance[rows, cols]
 
 
 def _device() -> str:
