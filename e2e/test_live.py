@@ -164,6 +164,43 @@ def test_four_clients_share_the_server_fairly(browser, server):
             p.close()
 
 
+# Every frame message of the page's session, as it arrives on the data channel (a background tab
+# decodes its video lazily; its messages still come): [absolute ms, the frame's own spp].
+_RECORD_FRAMES = """() => { const live = window.srssis.app.live, heard = live.onMessage; window.framesHeard = [];
+  live.onMessage = (m) => { if (m.type === 'frame') window.framesHeard.push([performance.timeOrigin + performance.now(), m.meta.frame_spp]); heard?.(m); }; }"""
+
+
+def test_a_second_tab_gets_its_share_of_the_render_thread_from_its_first_frames(browser, server):
+    """Two tabs on one scene, both moving: the second's first frames add about the paths per pixel
+    of the first's in the same seconds (frame_spp: a frame's own, refinement or not). Before, a
+    new session started at 4 spp and each was timed with its wait for the other's render, so the
+    split stayed where it began, near 20 against 5 (tests/unit/serve/test_scheduler.py)."""
+    first, second = browser.new_page(), browser.new_page()
+    try:
+        _connect(first, server, rate=8, maxspp=4096)
+        _wait(first, lambda s: s["framesMatched"] >= 4, what="the first tab's frames")
+        first.evaluate(_RECORD_FRAMES)
+        _connect(second, server, rate=8, maxspp=4096)
+        _wait(second, lambda s: s["connection"] == "open", what="the second tab's session")
+        second.evaluate(_RECORD_FRAMES)
+        deadline, k = time.monotonic() + 60, 0
+        while len(second.evaluate("() => window.framesHeard")) < 6 and time.monotonic() < deadline:
+            k += 1
+            for i, p in enumerate((first, second)):
+                p.evaluate("([i, k]) => { const c = window.srssis.getCamera(); c.matrixWorld[12] = 0.03 * Math.sin(k + i); window.srssis.setCamera(c); }", [i, k])
+            time.sleep(0.1)
+        seconds = second.evaluate("() => window.framesHeard")[:6]
+        assert len(seconds) == 6, seconds
+        firsts = [spp for t, spp in first.evaluate("() => window.framesHeard") if seconds[0][0] <= t <= seconds[-1][0]]
+        assert len(firsts) >= 3, (firsts, seconds)
+        ratio = float(np.median(firsts)) / float(np.median([spp for _, spp in seconds]))
+        print(f"first tab {firsts}, second tab {[spp for _, spp in seconds]}: ratio {ratio:.2f}")
+        assert 0.5 <= ratio <= 2.0, (firsts, seconds)
+    finally:
+        first.close()
+        second.close()
+
+
 def test_hostile_messages_are_answered_and_the_session_survives(page, server):
     _connect(page, server, maxspp=16)
     _wait(page, lambda s: s["framesMatched"] >= 1, what="a frame")

@@ -71,17 +71,24 @@ def _api(server, path, method="GET", body=None, token=None):
         return json.loads(r.read() or b"null")
 
 
-def test_a_first_visit_says_what_is_happening(page, server, tmp_path):
+# The first converged view's mean luminance (8-bit) is above this: the scene is lit, not a black screen.
+LIT = {"cornell": 40, "room": 70, "atrium": 65, "billiards": 50}  # about half of what was measured (64, 146, 132, 98)
+
+
+@pytest.mark.parametrize("scene", list(LIT))
+def test_a_first_visit_says_what_is_happening(page, server, tmp_path, scene):
     errors = _console_errors(page)
-    _open(page, server, scene="cornell", rate=30, **{**SMALL, "maxspp": 48})
+    _open(page, server, scene=scene, rate=30, **{**SMALL, "maxspp": 48})
     _wait(page, "() => window.srssis.status.state === 'converged'", what="a converged view")
     status = page.evaluate("() => window.srssis.status")
     history = status["history"]
     assert history[:4] == ["loading", "connecting", "waiting", "first-frame"], history
     assert history.index("refining") < history.index("converged"), history
     assert re.match(r"converged: \d+ spp", status["text"]) and page.locator("#status").inner_text() == status["text"]
-    assert _luminance(page) > 40  # the box, lit: not a black screen
-    _screenshot(page, tmp_path, "first-visit-cornell")
+    lit = _luminance(page)
+    print(f"{scene}: first view's mean luminance {lit:.1f}")
+    assert lit > LIT[scene]
+    _screenshot(page, tmp_path, f"first-visit-{scene}")
     assert not errors, errors
 
 

@@ -94,3 +94,40 @@ def test_fifty_sessions_in_a_row_each_deliver_a_frame_within_10_s(page, server):
     _wait(lambda: _session_count(server) == 0, 15, "every session to close")
     print(f"first frame after connect(): median {sorted(waits)[25]:.2f} s, worst {max(waits):.2f} s")
     assert not late, json.dumps(late)
+
+
+_DROP_NEXT_POSE = """() => { const ch = window.srssis.app.live.channel, send = ch.send.bind(ch);
+  window.dropped = 0;
+  ch.send = (text) => { if (!window.dropped && text.includes('"type":"pose"')) { window.dropped = 1; return; } send(text); }; }"""
+
+
+def test_a_pose_lost_on_the_way_is_sent_again_until_a_frame_answers_it(page, server):
+    """A pose that never reaches the server (dropped here on the page's side of the channel) is
+    rendered anyway: the page sends its latest pose again with the next ping while no frame has
+    answered it, so a camera that stops just after the lost pose is not left unrendered."""
+    _open_page(page, server)
+    page.evaluate("() => window.srssis.connect()")
+    _wait(lambda: _frames(page) >= 1, 30, "the first frame")
+    moved = page.evaluate("() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.3; return c; }")
+    page.evaluate(_DROP_NEXT_POSE)
+    t0 = page.evaluate("(c) => { const t0 = performance.now(); window.srssis.setCamera(c); return t0; }", moved)
+    assert page.evaluate("() => window.dropped") == 1
+    _wait(lambda: page.evaluate("(t0) => (window.srssis.app.lastFrameMessage?.pose_t ?? -1) >= t0", t0), 15,
+          "a frame for the pose that was lost")
+    page.evaluate("() => window.srssis.disconnect()")
+
+
+def test_closing_the_tab_ends_its_session_at_once(browser, server):
+    """A tab closed ends its session as it goes (pagehide: the owner's DELETE), so the session
+    stops rendering then, not when the server notices its silence (the transport timeout, 10 s)."""
+    _wait(lambda: _session_count(server) == 0, 20, "earlier sessions to close")
+    page = browser.new_page()
+    _open_page(page, server)
+    page.evaluate("() => window.srssis.connect()")
+    _wait(lambda: _frames(page) >= 1, 30, "the first frame")
+    assert _session_count(server) == 1
+    page.close()
+    closed = time.monotonic()
+    released = _wait(lambda: _session_count(server) == 0, 10, "the closed tab's session to end") - closed
+    print(f"released {released:.2f} s after the tab closed")
+    assert released < 2.0

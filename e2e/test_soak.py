@@ -1,5 +1,5 @@
-"""The soak, bounded for CI (about 2 minutes): 4 Chromium clients moving their cameras while a
-fifth opens and closes 50 sessions one after another, against a server process of its own
+"""The soak, bounded for CI (about a minute and a half): 4 Chromium clients moving their cameras while a
+fifth opens and closes 30 sessions one after another, against a server process of its own
 (srssis.bench.soak; `srssis soak --minutes N` runs a longer one by hand, docs/soak.md). After a
 warm-up under the same load, the server must come back to where it was once every session has
 closed: RSS within 20 MB, threads and open files no more, no session listed. Before, 100 cycles
@@ -14,20 +14,21 @@ from srssis.bench.soak import run_soak
 
 FD_JITTER = 2
 MAX_GROWTH_MB = 20.0
+CYCLES = 30  # a leak of the size once seen (1.4 MB a cycle) shows as 42 MB
 
 
 @pytest.mark.slow
 def test_memory_threads_and_fds_come_back_after_a_soak(browser, tmp_path):
     with serve_process(tmp_path / "serve.log") as (url, pid):
-        result = run_soak(url, pid, browser, movers=4, warmup_s=20, cycles=50, log=print)
+        result = run_soak(url, pid, browser, movers=4, warmup_s=20, cycles=CYCLES, log=print)
     print(result.markdown())
     (tmp_path / "soak.json").write_text(json.dumps(result.as_dict(), indent=2))
     soak = result.soak
-    assert soak.cycles == 50 and not soak.failures, soak.failures
+    assert soak.cycles == CYCLES and not soak.failures, soak.failures
     assert all(frames > 0 for frames in soak.mover_frames), soak.mover_frames
     assert result.sessions_left == 0
     assert result.growth_mb <= MAX_GROWTH_MB, result.markdown()
     assert result.after.threads <= result.baseline.threads, result.markdown()
     # a socket or two come and go with the HTTP requests of the moment (8 against 7 was seen once);
-    # a leak of one per session would show as 50
+    # a leak of one per session would show as CYCLES
     assert result.after.fds <= result.baseline.fds + FD_JITTER, result.markdown()

@@ -63,6 +63,9 @@ window.srssis = {
   frameScene: () => app.frameScene(),
   sendRaw: (text) => app.live?.send(text),
 };
+// A closed tab (or one navigated away) ends its session now: otherwise it went on rendering until
+// the server noticed the silence (seconds), taking a share of the render thread from the others.
+window.addEventListener('pagehide', () => app.disconnect());
 ready.catch((error) => {
   status.error(`error: ${error.message}`);
   if (!(error instanceof Fatal)) console.error(error);

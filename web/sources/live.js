@@ -12,6 +12,7 @@ import { bearer, operatorHeaders, refusal } from './access.js';
 const ICE_WAIT_MS = 5000; // what ICE gathered by then is offered
 const CHANNEL_OPEN_TIMEOUT_MS = 20000;
 const KEPT_SEQS = 64; // metadata awaiting its frame, and applied seqs remembered, at most
+const POSE_RESENDS = 3; // a pose of a view the server has already converged is answered by no frame
 
 function waitForIce(pc) {
   if (pc.iceGatheringState === 'complete') return Promise.resolve();
@@ -38,6 +39,8 @@ export class LiveSampleSource {
     this.pending = null; // a frame whose metadata has not arrived yet
     this.texture = null;
     this.poseSeq = 0;
+    this.lastPose = null; // { text, seq, resends }: the latest pose sent, as sent
+    this.answeredPoseSeq = -1; // the latest pose a frame was made for
     this.state = 'new';
   }
 
@@ -107,6 +110,7 @@ export class LiveSampleSource {
       this.invalid += 1; // not a message of the protocol: ignored
       return;
     }
+    if (message.type === 'frame' && Number.isInteger(message.pose_seq)) this.answeredPoseSeq = Math.max(this.answeredPoseSeq, message.pose_seq);
     if (message.type === 'frame' && Number.isInteger(message.seq) && message.meta) {
       this.metas.set(message.seq % this.codes, message);
       if (this.metas.size > KEPT_SEQS) this.metas.delete(this.metas.keys().next().value); // never matched: gone
@@ -169,7 +173,20 @@ export class LiveSampleSource {
 
   sendPose(camera, t) {
     if (this.channel?.readyState !== 'open') return false;
-    this.channel.send(JSON.stringify({ type: 'pose', seq: this.poseSeq++, camera, t }));
+    const seq = this.poseSeq++;
+    this.lastPose = { text: JSON.stringify({ type: 'pose', seq, camera, t }), seq, resends: 0 };
+    this.channel.send(this.lastPose.text);
+    return true;
+  }
+
+  // The latest pose again, as sent (its seq and time), while no frame has answered it, a few times
+  // at most: a pose was seen never to reach the server's handler under load, and a camera that
+  // then stays put would never be rendered. True when it was sent again.
+  resendUnansweredPose() {
+    const pose = this.lastPose;
+    if (!pose || pose.seq <= this.answeredPoseSeq || pose.resends >= POSE_RESENDS || this.channel?.readyState !== 'open') return false;
+    pose.resends += 1;
+    this.channel.send(pose.text);
     return true;
   }
 

@@ -104,11 +104,13 @@ export class SessionController {
   // A ping; and, until the session's first frame, the page's pose again (onOpen(source) once
   // more): a first pose sent as the channel opened was seen never to reach the server's handler
   // (about 1 session in 40 under load, later pings on the same channel arriving), and a session
-  // without a pose renders nothing; the server takes a repeated pose as the same view.
+  // without a pose renders nothing; the server takes a repeated pose as the same view. Later, the
+  // latest pose again while no frame has answered it (a few times: live.js).
   ping(source) {
     if (source !== this.source) return;
     source.send({ type: 'ping', t: performance.now() });
     if (source.counts.received === 0) this.onOpen(source);
+    else source.resendUnansweredPose();
   }
 
   disconnect() {

@@ -344,7 +344,7 @@ def _scene(context, server, scene: BenchScene, settings: Settings, results: Resu
             steps.done()
         if _wants(settings, "latency"):
             steps.doing(f"{scene.name}: latency over WebRTC")
-            picks = cameras[:: max(1, len(cameras) // settings.latency_poses)][: settings.latency_poses]
+            picks = cameras[:: max(1, len(cameras) // settings.latency_poses)][: settings.latency_poses + 1]  # the first opens
             page.close()
             page = context.new_page()
             _attempt(results, "latency", scene, lambda: results["latency"].append(latency.measure(

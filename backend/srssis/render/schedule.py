@@ -13,7 +13,9 @@ Two kinds of work wait here: live jobs (one sample frame of a session: one step 
   Wall time, not render time: a session's frame is mostly encoding and sending, so its render
   time alone would starve the stills.
 - **Sessions round-robin**: live jobs are queued per owner (the session); the owner served goes to
-  the back, so a session's next job waits behind every other session's pending job.
+  the back, so a session's next job waits behind every other session's pending job. The sessions
+  active now (a job asked for in the last `live_gap_s`) are counted, for each one's share of the
+  render threads (srssis.serve.session.scheduler).
 - **Stills first come first served**, one pass at a time; a still keeps its place between passes.
 
 The queue decides only the order; the service (srssis.render.service) runs each step, measures it
@@ -52,6 +54,7 @@ class WorkQueue:
         self._live: OrderedDict[str | None, deque[Work]] = OrderedDict()
         self._stills: list[Work] = []
         self._last_live = float("-inf")
+        self._owner_asked: dict[str | None, float] = {}  # live owner -> when it last asked for a job
         self.hold_until = float("-inf")  # stills wait for live sessions until then
 
     # --- what is here ---------------------------------------------------------------------------
@@ -62,6 +65,14 @@ class WorkQueue:
     @property
     def still_count(self) -> int:
         return len(self._stills)
+
+    def active_owners(self) -> int:
+        """Live owners with a job here or one asked for in the last `live_gap_s`."""
+        now = self.clock()
+        for owner, asked in list(self._owner_asked.items()):
+            if now - asked >= self.live_gap_s and owner not in self._live:
+                del self._owner_asked[owner]
+        return len(self._owner_asked)
 
     def stills_of(self, owner: str | None) -> int:
         return sum(1 for w in self._stills if w.owner == owner)
@@ -76,7 +87,7 @@ class WorkQueue:
     def add(self, work: Work) -> None:
         if work.live:
             self._live.setdefault(work.owner, deque()).append(work)
-            self._last_live = self.clock()
+            self._last_live = self._owner_asked[work.owner] = self.clock()
         else:
             now = self.clock()
             if self._live_active(now):  # beside sessions: they go first for a while

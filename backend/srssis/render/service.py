@@ -190,6 +190,12 @@ class RenderService:
         """Live jobs in hand: rendering or waiting (not bounded by capacity)."""
         return sum(1 for w in self._futures if w.live)
 
+    def live_share(self) -> float:
+        """The part of one render worker's time a live session may plan for: the workers split
+        evenly among the sessions active now, one worker at most (a session renders one job at a time)."""
+        with self._cond:
+            return min(1.0, self.workers / max(1, self._queue.active_owners()))
+
     def status(self) -> dict:
         """The renderer's workers (where it lists them) and what waits for them (GET /api/workers)."""
         listed = getattr(self.renderer, "workers", None)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from srssis import SrssisError
+from srssis.bench.latency import new_views
 from srssis.bench.path import bench_path
 from srssis.bench.run import load_poses
 from srssis.bench.video import transmit
@@ -57,6 +58,14 @@ def test_bench_path_has_the_asked_length_and_starts_at_the_path_or_pose():
     cams = bench_path(scene, {"p": pose}, fps=30, seconds=3)
     assert len(cams) == 90 and np.allclose(cams[0].position, pose.position)
     assert np.isclose(max(np.linalg.norm(c.position - pose.position) for c in cams), 0.5, atol=0.02)
+
+
+def test_latency_times_only_poses_that_show_a_new_view():
+    a = Camera.look_at((0, 0, 5), (0, 0, 0), fov=60, aspect=1.0)
+    b = Camera.look_at((1, 0, 5), (0, 0, 0), fov=60, aspect=1.0)
+    nearer_clip = a.model_copy(update={"near": a.near * 1.0001})  # snapped to the same clip planes
+    # the opening view again, a repeat, and a camera whose sample is the same view: none is timed
+    assert new_views(a, [a, nearer_clip, b, b, a], 96, 96) == [b, a]
 
 
 def _plane_view(z_far=5.0, n=32):

@@ -122,3 +122,15 @@ def test_removed_work_is_gone():
     queue.add(still)
     assert live in queue and queue.remove(live) and live not in queue and not queue.remove(live)
     assert queue.remove(still) and queue.next() == (None, None)
+
+
+def test_the_sessions_active_now_are_those_with_a_job_or_one_asked_for_lately():
+    queue, clock = _queue(live_gap_s=1.0)
+    queue.add(Work(live=True, owner="a"))
+    queue.add(Work(live=True, owner="b"))
+    queue.add(Work(live=False, owner="client"))  # a still is no session
+    assert queue.active_owners() == 2
+    _run(queue, clock, 0.1)  # a's job taken and run: a is encoding, not gone
+    assert queue.active_owners() == 2
+    clock.t += 2.0  # a asked for nothing more; b's job still waits
+    assert queue.active_owners() == 1

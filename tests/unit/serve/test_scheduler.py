@@ -8,7 +8,7 @@ import pytest
 from srssis.camera import Camera
 from srssis.serve.protocol import OptionsMessage, PingMessage, PoseMessage
 from srssis.serve.session.options import SessionOptions
-from srssis.serve.session.scheduler import FIRST_SPP, MOVING_SPP_RANGE, Render, Resend, Scheduler
+from srssis.serve.session.scheduler import FIRST_SPP, MOVING_SPP_RANGE, CostMemory, Render, Resend, Scheduler
 
 W, H, SCALE = 192, 144, 4
 PIXELS = (W // SCALE) * (H // SCALE)
@@ -145,3 +145,56 @@ def test_a_new_view_takes_no_more_than_max_spp_however_cheap():
     assert scheduler.budget_spp(PIXELS) == MOVING_SPP_RANGE[1] and step.spp == 6 and step.previous is None
     _render(scheduler, step)
     assert scheduler.next() is None  # converged at once
+
+
+def _share_one_thread(timed_with_the_wait: bool, remembered: bool, ms_per_path: float = 2.9e-3,
+                      joins_ms: float = 3000.0, until_ms: float = 8000.0):
+    """Two moving sessions on one render thread, first come first served; the second joins at
+    `joins_ms`. Each is timed by its own render and plans for its share (live.py, service.live_share)
+    or, `timed_with_the_wait`, by its render and its wait with the whole thread (as before); the
+    second starts from the first's cost where `remembered` (CostMemory). At `ms_per_path` a session
+    alone affords about 20 spp at 10 frames/s. The spp of each one's frames after the join."""
+    memory, active = CostMemory(), ["a"]
+    share = (lambda: 1.0) if timed_with_the_wait else (lambda: 1.0 / len(active))
+    schedulers = {"a": Scheduler(_options(target_rate=10), share=share), "b": None}
+    asks, free, spp = {"a": 0.0, "b": joins_ms}, 0.0, {"a": [], "b": []}
+    while min(asks.values()) <= until_ms:
+        name = min(asks, key=asks.get)
+        if schedulers[name] is None:
+            active.append(name)
+            schedulers[name] = Scheduler(_options(target_rate=10), share=share,
+                                         cost_ms_per_path=memory.recall("cornell") if remembered else None)
+        scheduler = schedulers[name]
+        scheduler.receive(_pose(len(spp[name]), x=len(spp[name])))  # moving: a new view each frame
+        step = scheduler.next()
+        asked, render_ms = asks[name], ms_per_path * step.spp * step.width * step.height
+        free = max(free, asked) + render_ms
+        scheduler.measured(free - asked if timed_with_the_wait else render_ms, step.spp, step.width * step.height)
+        memory.remember("cornell", scheduler.cost_ms_per_path)
+        if asked >= joins_ms:
+            spp[name].append(step.spp)
+        asks[name] = free
+    return spp
+
+
+def test_timed_with_the_wait_a_second_session_kept_the_small_share_it_started_with():
+    before = _share_one_thread(timed_with_the_wait=True, remembered=False)
+    assert before["b"][0] == FIRST_SPP and min(before["a"][-4:]) > 3 * max(before["b"][-4:]), before
+
+
+@pytest.mark.parametrize("remembered", [True, False], ids=["remembered cost", "first spp"])
+def test_two_sessions_split_the_render_thread_evenly(remembered):
+    split = _share_one_thread(timed_with_the_wait=False, remembered=remembered)
+    first, second = split["a"], split["b"]
+    assert second[0] == (9 if remembered else FIRST_SPP)  # remembered: at once the first's cost, half the thread
+    for a, b in zip(first, second[1:]):  # then, either way, both at half the thread each
+        assert 8 <= a <= 10 and 8 <= b <= 10, split
+
+
+def test_the_cost_memory_forgets_the_least_recently_told():
+    memory = CostMemory(size=2)
+    memory.remember("a", 1.0)
+    memory.remember("b", 2.0)
+    memory.remember("a", 3.0)
+    memory.remember("c", 4.0)
+    assert (memory.recall("a"), memory.recall("b"), memory.recall("c")) == (3.0, None, 4.0)

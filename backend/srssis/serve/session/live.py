@@ -27,7 +27,7 @@ from srssis.serve.session.limits import ErrorLimiter, MessageRate
 from srssis.serve.session.liveness import Watchdog
 from srssis.serve.session.options import SessionOptions
 from srssis.serve.session.peer import Peer
-from srssis.serve.session.scheduler import Render, Scheduler
+from srssis.serve.session.scheduler import CostMemory, Render, Scheduler
 
 log = logging.getLogger(__name__)
 
@@ -44,10 +44,11 @@ class LiveSession:
     `on_closed(session)` is called once, when it has closed."""
 
     def __init__(self, options: SessionOptions, service, on_closed: Callable[["LiveSession"], None] = lambda s: None,
-                 peer_factory=Peer):
+                 peer_factory=Peer, costs: CostMemory | None = None):
         self.id = uuid.uuid4().hex[:12]
         self.options, self.service, self.on_closed = options, service, on_closed
-        self.scheduler = Scheduler(options)
+        self.costs = costs if costs is not None else CostMemory()  # shared by the server's sessions
+        self.scheduler = Scheduler(options, cost_ms_per_path=self.costs.recall(self._cost_key), share=service.live_share)
         self.video = VideoOut(options.framer, options.scene, options.codec, options.bitrate, frame_rate=max(options.target_rate, 1.0))
         self.peer = peer_factory(options.codec, on_open=self._hello, on_message=self.receive,
                                  on_keyframe=self._keyframe_requested, on_gone=self._gone)
@@ -157,9 +158,10 @@ class LiveSession:
                     continue
                 self.scheduler.sent(sample, step)
                 self.history = History.of(sample) if self._accumulating else None
+                # a resend's metadata is its first sending's (render_ms, frame_spp): the page sees the same sample
                 packets, text = await loop.run_in_executor(ENCODING, self.video.encode, sample, step.pose,
                                                            self.scheduler.last_render_ms, self.scheduler.converged(sample),
-                                                           {"accumulate": self._accumulating})
+                                                           {"accumulate": self._accumulating, "frame_spp": self.scheduler.last_spp})
                 self.peer.send(text)  # the metadata first: the frame it describes follows on the track
                 self.peer.push(packets)
                 self.video.sent()
@@ -173,18 +175,24 @@ class LiveSession:
 
     async def _render(self, step: Render):
         """One render on the shared render thread(s), in the service's turn (live first, sessions
-        round-robin), timed for the cost model (queueing included: sessions take turns). No job
-        costs more than one pass of render work (PASS_COST path samples, at least 1 spp)."""
+        round-robin), timed for the cost model by its own render and denoising time (the wait for
+        its turn is the other sessions' share: scheduler.py). No job costs more than one pass of
+        render work (PASS_COST path samples, at least 1 spp)."""
         pixels = step.width * step.height
         spp = min(step.spp, spp_within(pixels))
         denoise = self.options.denoise if self.options.framer.streams_irradiance else denoising.OFF
         job = SampleJob(scene_path=self.options.scene_path, camera=step.camera, width=step.width, height=step.height,
                         spp=spp, seed=self.video.seq, denoise=denoise)
-        t0 = time.perf_counter()
         history = self.history if step.previous is None and self._accumulating else None
         sample = await self.service.sample(job, previous=step.previous, owner=self.id, history=history)
-        self.scheduler.measured(1000 * (time.perf_counter() - t0), spp, pixels)
+        before = step.previous.render_ms if step.previous is not None else 0.0  # a refined sample's sums every pass
+        self.scheduler.measured(sample.render_ms - before + sample.denoise_ms, spp, pixels)
+        self.costs.remember(self._cost_key, self.scheduler.cost_ms_per_path)
         return sample
+
+    @property
+    def _cost_key(self) -> tuple:
+        return (self.options.scene_path, self.options.mode, self.options.denoise)
 
     # --- lifecycle ----------------------------------------------------------------------------
     def _gone(self) -> None:

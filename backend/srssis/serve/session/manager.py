@@ -10,6 +10,7 @@ from srssis.serve.security import new_token
 from srssis.serve.session.live import LiveSession
 from srssis.serve.session.memory import Releaser
 from srssis.serve.session.options import SessionOptions
+from srssis.serve.session.scheduler import CostMemory
 
 
 MAX_SESSIONS_PER_CLIENT = 8  # live sessions one client address may hold at once
@@ -26,6 +27,7 @@ class SessionManager:
         self._sessions: dict[str, LiveSession] = {}
         self._tokens: dict[str, str] = {}  # session id -> its owner's secret (README "Security")
         self.memory = Releaser()  # a closed session's memory goes back to the system (memory.py)
+        self.costs = CostMemory()  # what a new session's first frame may cost (scheduler.py)
 
     def __len__(self) -> int:
         return len(self._sessions)
@@ -49,7 +51,7 @@ class SessionManager:
 
     async def open(self, options: SessionOptions, client: str | None = None) -> tuple[LiveSession, str]:
         """A new session and its SDP offer; `client`: whose quota it counts against."""
-        session = self.session_factory(options, self.service, on_closed=self._forget)
+        session = self.session_factory(options, self.service, on_closed=self._forget, costs=self.costs)
         if client is not None:
             self._clients[session.id] = client
         self._tokens[session.id] = new_token()  # before the session can be found

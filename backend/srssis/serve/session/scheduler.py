@@ -11,11 +11,20 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   keyframe request at rest: the client needs a decodable frame).
 - Options (scale, rate, max_spp, denoise, accumulate) changed by the client start the view
   afresh; a sample whose render began before the change is sent, but not refined.
+- Sessions share the render threads evenly: each plans for its `share` of one (the service's
+  live_share: the threads split among the sessions active now) and is timed by its own render,
+  not by the wait for the others'. Timed with the wait, the split was a neutral balance that stayed
+  where it began: a second tab that started at 4 spp beside one at 20 stayed near 3 against 16
+  (tests/unit/serve/test_scheduler.py).
+- A new session starts from the cost that sessions of the same scene measured last (CostMemory),
+  so its first frame has its share's spp rather than `FIRST_SPP`.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -25,6 +34,7 @@ from srssis.serve.protocol import OptionsMessage, PoseMessage
 
 MOVING_SPP_RANGE = (1, 64)
 FIRST_SPP = 4  # before the first render has been measured
+REMEMBERED_COSTS = 32  # scenes (and modes) whose last measured cost a new session starts from
 CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate")
 
 
@@ -50,16 +60,38 @@ class Resend:
     sample: object
 
 
-class Scheduler:
-    """One session's sampling state: the latest pose, the last sample sent and the render cost."""
+class CostMemory:
+    """The last cost per path measured by any session, per key (scene, mode, denoiser), for the next
+    session to start from; the least recently told forgotten beyond `size`."""
 
-    def __init__(self, options, spp_range: tuple[int, int] = MOVING_SPP_RANGE, first_spp: int = FIRST_SPP):
+    def __init__(self, size: int = REMEMBERED_COSTS):
+        self.size = size
+        self._costs: OrderedDict[tuple, float] = OrderedDict()
+
+    def recall(self, key: tuple) -> float | None:
+        return self._costs.get(key)
+
+    def remember(self, key: tuple, cost_ms_per_path: float) -> None:
+        self._costs[key] = cost_ms_per_path
+        self._costs.move_to_end(key)
+        while len(self._costs) > self.size:
+            self._costs.popitem(last=False)
+
+
+class Scheduler:
+    """One session's sampling state: the latest pose, the last sample sent and the render cost
+    (`cost_ms_per_path`: where to start, None: `first_spp` until measured); `share()`: the part of
+    a render thread's time this session may plan for now."""
+
+    def __init__(self, options, spp_range: tuple[int, int] = MOVING_SPP_RANGE, first_spp: int = FIRST_SPP,
+                 cost_ms_per_path: float | None = None, share: Callable[[], float] = lambda: 1.0):
         self.options = options  # SessionOptions: sample_size(), target_rate, max_spp
-        self.spp_range, self.first_spp = spp_range, first_spp
+        self.spp_range, self.first_spp, self.share = spp_range, first_spp, share
         self.pose: PoseMessage | None = None
         self.sample = None  # the last sample sent (camera, width, height, spp)
-        self.cost_ms_per_path: float | None = None
+        self.cost_ms_per_path = cost_ms_per_path
         self.last_render_ms = 0.0
+        self.last_spp = 0  # paths per pixel the last render added
         self.options_version = 0  # counts the options messages taken
 
     # --- what the client says ------------------------------------------------------------------
@@ -82,19 +114,20 @@ class Scheduler:
 
     # --- the cost model ------------------------------------------------------------------------
     def budget_spp(self, pixels: int) -> int:
-        """The spp one frame can afford at the target rate, from the measured cost. Moving or
-        resting, no render takes much longer: a new pose waits at most one frame's budget."""
+        """The spp one frame can afford at the target rate in this session's share of a render
+        thread, from the measured cost. Moving or resting, no render takes much longer: a new pose
+        waits at most one frame's budget."""
         if self.cost_ms_per_path is None:
             return self.first_spp
-        budget_ms = 1000.0 / self.options.target_rate
+        budget_ms = 1000.0 / self.options.target_rate * self.share()
         spp = int(budget_ms / (self.cost_ms_per_path * pixels))
         return int(np.clip(spp, *self.spp_range))
 
     def measured(self, ms: float, spp: int, pixels: int) -> None:
-        """A render of `spp` paths per pixel over `pixels` took `ms`: update the cost per path
-        (the mean of the last measure and this one)."""
-        self.last_render_ms = ms
-        cost = ms / (spp * pixels)
+        """A render of `spp` paths per pixel over `pixels` took `ms` (its own time, not the wait for
+        its turn): update the cost per path (the mean of the last measure and this one)."""
+        self.last_render_ms, self.last_spp = ms, spp
+        cost = max(ms, 1e-3) / (spp * pixels)  # a render timed at 0 ms (a coarse clock) is not free
         self.cost_ms_per_path = cost if self.cost_ms_per_path is None else 0.5 * (self.cost_ms_per_path + cost)
 
     # --- the decision --------------------------------------------------------------------------
