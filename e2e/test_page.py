@@ -3,7 +3,7 @@ goes connecting → first frame → refining → converged, errors in words (an 
 known ones as links, a bad query parameter falls back and says so), a busy server retried until it
 takes the session, panel controls that act on the live session, a camera-less closed room opened
 from inside and walked through, and the server's side pages (/docs offline, a favicon, the
-inspector lit). Screenshots go to $SRSSIS_SCREENSHOTS (default: pytest's tmp folder)."""
+inspector lit). Screenshots go to $SRSSIS_SCREENSHOTS (default: out/screenshots, for a person to look at)."""
 
 import base64
 import json
@@ -18,6 +18,7 @@ import pytest
 
 from scene_fixtures import quad
 from srssis.bench.harness import running_server
+from srssis.paths import ROOT
 from srssis.scene.builders.gltf_builder import GltfBuilder
 
 SIZE = {"width": 800, "height": 600}
@@ -53,7 +54,7 @@ def _luminance(page) -> float:
 
 
 def _screenshot(page, tmp_path, name):
-    folder = Path(os.environ.get("SRSSIS_SCREENSHOTS", tmp_path))
+    folder = Path(os.environ.get("SRSSIS_SCREENSHOTS", ROOT / "out" / "screenshots"))
     folder.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(folder / f"{name}.png"))
 
@@ -142,6 +143,26 @@ def test_a_busy_server_is_retried_until_it_takes_the_session(page, server_of_two
     deadline = time.monotonic() + 15
     while _api(server_of_two, "/api/sessions")["count"] and time.monotonic() < deadline:
         time.sleep(0.2)
+
+
+def test_a_server_without_render_workers_is_said_in_words_until_one_is_back(page, server, tmp_path):
+    """The server's no_workers error (what a session hears while every Ray worker is gone:
+    tests/unit/serve/test_session_workers.py), as it reaches this page's channel: the status line and a
+    notice say so, the session stays open; the next frame says a worker is back."""
+    _open(page, server, scene="cornell", ui=0, **SMALL)
+    page.evaluate("() => window.srssis.connect()")
+    _wait(page, "() => window.srssis.stats.framesMatched >= 1", 60, "a first frame")
+    said = "no render worker is available (worker 0: down); rendering resumes when one returns"
+    page.evaluate("(m) => window.srssis.app.live.onChannelMessage(JSON.stringify({type: 'error', message: m, code: 'no_workers'}))", said)
+    status = page.evaluate("() => window.srssis.status")
+    assert status["state"] == "no-workers" and "no render worker" in status["text"], status
+    assert said in status["notice"] and "goes on when a worker returns" in status["notice"], status
+    assert page.evaluate("() => window.srssis.stats.connection") == "open"
+    _screenshot(page, tmp_path, "no-render-workers")
+    page.evaluate("() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.1; window.srssis.setCamera(c); }")
+    _wait(page, "() => window.srssis.status.notice.includes('worker is back')", 30, "the notice that a worker is back")
+    assert page.evaluate("() => window.srssis.status.state") in ("refining", "converged")
+    page.evaluate("() => window.srssis.disconnect()")
 
 
 def _gui(page):

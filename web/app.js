@@ -122,7 +122,8 @@ export class App {
     if (pixel) this.pixelFrame = { texture, meta: message.meta, arrival };
     const frame = pixel ? { interval } : this.pipeline.pushTexture(texture, message.meta);
     this.viewStats.liveFrame(message, frame?.interval);
-    this.status.frame(message.meta, this.liveSettings?.maxSpp ?? this.options.maxSpp, message.converged, pixel);
+    this.status.frame(message.meta, this.liveSettings?.maxSpp ?? this.options.maxSpp, message.converged, pixel,
+      this.liveSettings?.targetRate ?? this.options.targetRate);
     this.lastFrameMessage = message;
     this.dirty = true;
     this.requestFrame();

@@ -18,7 +18,7 @@ export class StatusLine {
   }
 
   // The line: a state name (loading, connecting, waiting, first-frame, refining, converged,
-  // retrying, reconnecting, disconnected, still, error) and its words.
+  // retrying, reconnecting, no-workers, disconnected, still, error) and its words.
   set(state, text) {
     if (state !== this.state || !this.history.length) {
       this.history.push(state);
@@ -37,12 +37,15 @@ export class StatusLine {
   }
 
   // A live frame shown: spp of target, and whether the server says the view has converged.
-  frame(meta, target, converged, pixel = false) {
+  // targetRate: the samples/s asked for; the frame's meta.rate, what the server's render workers
+  // afford this session now (lower when they are busy: back-pressure).
+  frame(meta, target, converged, pixel = false, targetRate = null) {
     const size = `${meta.width}×${meta.height}${pixel ? ' pixels' : ' irradiance'}`;
     const behind = meta.history_spp && meta.history_spp > meta.spp ? ` (+ history: ${Math.round(meta.history_spp)} paths/pixel)` : '';
-    if (this.state === 'connecting' || this.state === 'waiting') this.set('first-frame', `first frame: ${meta.spp} spp, ${size}`);
+    const busy = meta.rate && targetRate && meta.rate < 0.9 * targetRate ? ` · server busy: ${meta.rate.toFixed(1)} of ${targetRate} samples/s` : '';
+    if (this.state === 'connecting' || this.state === 'waiting') this.set('first-frame', `first frame: ${meta.spp} spp, ${size}${busy}`);
     else if (converged) this.set('converged', `converged: ${meta.spp} spp${behind}, ${size}`); // a move renders again
-    else this.set('refining', `refining: ${meta.spp} / ${target} spp${behind}, ${size}`);
+    else this.set('refining', `refining: ${meta.spp} / ${target} spp${behind}, ${size}${busy}`);
   }
 
   // A step of the live session (sources/session-controller.js's events), in words: what happens
@@ -72,6 +75,11 @@ export class StatusLine {
     } else if (name === 'refused') {
       this.error(`live: ${d.error.message}`);
       this.notice(`The server refused the live session: ${d.error.message}. The page does not retry this; the panel's "reconnect" tries again.`, { ms: 0, kind: 'warn', tag: 'session' });
+    } else if (name === 'no-workers') {
+      this.set('no-workers', 'no render worker: the session waits for one');
+      this.notice(`The server has no render worker up (“${d.message.slice(0, 160)}”). The session stays open and the view keeps its last frame; rendering goes on when a worker returns.`, { ms: 0, kind: 'warn', tag: 'workers' });
+    } else if (name === 'workers-back') {
+      if (this.noticeTag === 'workers') this.notice('A render worker is back: the stream goes on.', { ms: 4000, tag: 'workers' });
     } else if (name === 'closed') this.set('disconnected', 'disconnected: the panel\'s "reconnect" (or srssis.connect()) opens a new session');
   }
 

@@ -104,7 +104,7 @@ def bench(
     sample_spp: Optional[int] = typer.Option(None, min=1, max=65536, help="spp of every sample (default 256, 64 with --quick)."),
     outer_scene: list[str] = typer.Option([], help="Scenes for the outer-filter table (default: all)."),
     direct: bool = typer.Option(True, help="Also judge the direct irradiance estimate."),
-    table: list[str] = typer.Option([], help="Table to measure (repeat): quality, albedo, outer, streams (Tables 4, 5), client, latency, motion, flicker; default: all."),
+    table: list[str] = typer.Option([], help="Table to measure (repeat): quality, albedo, outer, streams (Tables 4, 5), client, latency, motion, flicker, scaleout (Ray workers); default: all (scaleout not with --quick)."),
     live_spp: Optional[int] = typer.Option(None, min=1, max=65536, help="spp of a live sample (default 16): Table 1's live rows, flicker, Tables 4 and 5, the motion table."),
     motion_rate: Optional[float] = typer.Option(None, min=0.1, max=120, help="Motion table: samples per second (default 4)."),
     motion_latency: Optional[float] = typer.Option(None, min=0, max=10, help="Motion table: seconds from a sample's start to its arrival (default 0.25)."),

@@ -20,7 +20,7 @@ export class SessionController {
   // is connected; onFrame(texture, message) for its matched frames; onError(error) for a failed
   // reconnection; onEvent(name, detail): 'connecting' {attempt}, 'open', 'hello' {message},
   // 'retry' {error, inS, attempt}, 'lost' {state, inS}, 'replaced' {why}, 'refused' {error},
-  // 'closed'; protocol: shared/protocol.json (the ping interval, the retry limits).
+  // 'no-workers' {message}, 'workers-back', 'closed'; protocol: shared/protocol.json (the ping interval, the retry limits).
   constructor({ open, onOpen, onFrame, onError, onEvent = () => {}, protocol }) {
     Object.assign(this, { open, onOpen, onFrame, onError, onEvent });
     this.pingMs = 1000 * protocol.limits.ping_interval_s;
@@ -34,6 +34,7 @@ export class SessionController {
     this.errors = 0;
     this.kbps = 0;
     this.retries = 0; // refusals retried, over the page's life
+    this.noWorkers = false; // the server said it has no render worker, and no frame has come since
     this.settings = { denoise: null, accumulate: null }; // the session's, as its hello and then its frames say
   }
 
@@ -143,6 +144,15 @@ export class SessionController {
 
   onMessage(message) {
     if (message.type === 'error') this.errors += 1;
+    // every render worker gone: said once, until a frame says one is back (the session stays open)
+    if (message.type === 'error' && message.code === 'no_workers' && !this.noWorkers) {
+      this.noWorkers = true;
+      this.onEvent('no-workers', { message: message.message });
+    }
+    if (message.type === 'frame' && this.noWorkers) {
+      this.noWorkers = false;
+      this.onEvent('workers-back', {});
+    }
     if (message.type === 'frame') this.kbps = message.kbps;
     if (message.type === 'hello') this.onEvent('hello', { message });
     // denoise and accumulate: the hello's settings, then what each frame was made with

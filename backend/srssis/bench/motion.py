@@ -14,6 +14,10 @@ Methods, at each magnification:
 - srssis denoised: each sample denoised (OIDN), alone;
 - srssis denoised + accumulated: each sample accumulated onto the previous one's History (as a
   live session does) and denoised;
+- srssis predicted: as denoised + accumulated, each sample rendered at the pose predicted for
+  the middle of its use (srssis.predict: the last two display frames' poses extrapolated by the
+  time from that pose to its arrival plus one sample interval), as a live session with
+  `predict` does;
 - pixel streaming: native full-resolution radiance at the live spp, rendered at the pose of its
   start time, same rate and latency, shown unchanged from its arrival until the next (the live
   client's pixel mode): its lag is its real cost.
@@ -37,6 +41,7 @@ from srssis.bench.quality import View, adequate_reference, sample_frame, show_sa
 from srssis.bench.rows import MotionRow
 from srssis.bench.video import transmit
 from srssis.camera import Camera
+from srssis.predict import PosePredictor
 from srssis.render import denoise
 from srssis.render.accumulate import History
 from srssis.render.jobs import SampleJob
@@ -47,6 +52,7 @@ from srssis.stream.sample_io import encode_sample
 from srssis.twin.superres import SampleFrame, seen_by_sample
 
 RAW, DENOISED, ACCUMULATED = "srssis", "srssis denoised", "srssis denoised + accumulated"
+PREDICTED = "srssis predicted"  # denoised + accumulated, sampled where the camera will be
 PIXEL = "pixel streaming"
 SRSSIS_METHODS = {RAW: (denoise.OFF, False), DENOISED: (denoise.OIDN, False), ACCUMULATED: (denoise.OIDN, True)}
 EPS = 1e-9  # times are sums of fractions: a sample due exactly at a frame's time is there
@@ -77,6 +83,17 @@ def arrival(k: int, rate: float, latency: float) -> float:
 def pose_frame(k: int, rate: float, fps: float) -> int:
     """The display frame whose pose the server has when it starts sample k: the last one drawn by t_k."""
     return math.floor(sample_start(k, rate) * fps + EPS)
+
+
+def predicted_pose(cameras: list[Camera], k: int, rate: float, fps: float, latency: float) -> Camera:
+    """Sample k's camera predicted from the last two display frames' poses the server has when it
+    starts it, for the middle of the sample's use: its arrival plus one sample interval (eq. 11's
+    blend takes it in over that interval, and out over the next's)."""
+    frame = pose_frame(k, rate, fps)
+    predictor = PosePredictor()
+    for i in range(max(0, frame - 1), frame + 1):
+        predictor.add(1000.0 * i / fps, cameras[i])
+    return predictor.predict(1000.0 * (arrival(k, rate, latency) - frame / fps + 1.0 / rate))
 
 
 def shown_at(frame: int, fps: float, rate: float, latency: float) -> Shown:
@@ -150,15 +167,18 @@ def _size(width: int, height: int, scale: float) -> tuple[int, int]:
 
 
 def srssis_streams(sampler: Sampler, view: View, poses: list[Camera], scale: float, spp: int, seed: int, rate: float,
-                   codec_name: str) -> dict[str, tuple[list[Sample], list[dict]]]:
-    """Every srssis method's samples along the poses, as the live session renders them (through
-    the render service's LocalRenderer), and their messages as the client receives them."""
+                   codec_name: str, predicted: list[Camera] | None = None) -> dict[str, tuple[list[Sample], list[dict]]]:
+    """Every srssis method's samples along the poses (PREDICTED's along `predicted`, where given),
+    as the live session renders them (through the render service's LocalRenderer), and their
+    messages as the client receives them."""
     renderer = LocalRenderer(sampler_factory=lambda _: sampler)
     w, h = _size(view.width, view.height, scale)
     streams = {}
-    for method, (denoiser, accumulate) in SRSSIS_METHODS.items():
+    methods = [(m, d, a, poses) for m, (d, a) in SRSSIS_METHODS.items()]
+    methods += [(PREDICTED, *SRSSIS_METHODS[ACCUMULATED], predicted)] if predicted else []
+    for method, denoiser, accumulate, along in methods:
         samples: list[Sample] = []
-        for k, pose in enumerate(poses):
+        for k, pose in enumerate(along):
             job = SampleJob(scene_path=str(view.path), camera=pose.with_aspect(w / h), width=w, height=h, spp=spp,
                             seed=seed + k, denoise=denoiser)
             history = History.of(samples[-1]) if accumulate and samples else None
@@ -187,12 +207,14 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
     shown = timeline(len(cameras), fps, rate, latency, count)
     if not shown:
         raise ValueError(f"a {len(cameras) / fps:.2f} s path ends before the first sample arrives ({latency:g} s)")
-    poses = [cameras[pose_frame(k, rate, fps)] for k in range(max(s.newer for s in shown) + 1)]
-    streams = {scale: srssis_streams(sampler, view, poses, scale, spp, seed, rate, codec_name) for scale in scales}
+    count_samples = max(s.newer for s in shown) + 1
+    poses = [cameras[pose_frame(k, rate, fps)] for k in range(count_samples)]
+    predicted = [predicted_pose(cameras, k, rate, fps, latency) for k in range(count_samples)]
+    streams = {scale: srssis_streams(sampler, view, poses, scale, spp, seed, rate, codec_name, predicted) for scale in scales}
     natives, native_images = pixel_stream(sampler, view, poses, spp, seed, rate, codec_name)
     if progress:
         progress("samples")
-    keys = [(m, s) for s in scales for m in SRSSIS_METHODS] + [(PIXEL, 1.0)]
+    keys = [(m, s) for s in scales for m in streams[s]] + [(PIXEL, 1.0)]
     tallies = {key: Tally.empty() for key in keys}
     refs, grids = [], []
     for s in shown:
@@ -207,14 +229,15 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
                 images[method, scale] = show_samples(page, view.scene, [messages[k] for k in picks], alpha=s.alpha)
             if buffers is None:
                 buffers = view_buffers(page)  # the display's G-buffer at this pose (any scale's)
-            masks[scale] = seen_masks(buffers, geometry_frame(streams[scale][RAW][0][s.newer]))
+            masks[RAW, scale] = seen_masks(buffers, geometry_frame(streams[scale][RAW][0][s.newer]))
+            masks[PREDICTED, scale] = seen_masks(buffers, geometry_frame(streams[scale][PREDICTED][0][s.newer]))
         images[PIXEL, 1.0] = native_images[s.newer]
-        masks[1.0] = seen_masks(buffers, geometry_frame(natives[s.newer]))
+        masks[PIXEL, 1.0] = seen_masks(buffers, geometry_frame(natives[s.newer]))
         best = lambda ref: max(psnr(image, ref) for image in images.values())  # noqa: E731
         ref, noise = adequate_reference(present, ref_spp, ref_spp_max, best, sampler=sampler)
         refs.append(noise)
         for (method, scale), image in images.items():
-            tallies[method, scale].add(image, ref, *masks[1.0 if method == PIXEL else scale])
+            tallies[method, scale].add(image, ref, *masks.get((method, scale), masks.get((RAW, scale))))
         if s is shown[-1]:
             for scale in scales:
                 shown_images = {m: images[m, sc] for m, sc in images if sc in (scale, 1.0)}

@@ -238,6 +238,31 @@ class ErrorRow(TypedDict):
     error: str
 
 
+class ScaleoutRow(TypedDict, total=False):
+    """Scale-out on Ray (srssis.bench.scaleout), one row per measure: `kind` "overhead" (a size:
+    in-process and through-Ray ms per sample, transport), "throughput" (a renderer: samples/s to
+    moving sessions) or "sketch" (sessions one worker serves at the paper's ×4 of 1200² and 15 fps,
+    from a measured per-sample time; `device` says on what it was measured)."""
+
+    kind: str
+    size: int
+    spp: int
+    in_process_ms: float
+    ray_ms: float
+    overhead_ms: float
+    transport_ms: float
+    transport_min_ms: float
+    renderer: str
+    threads_per_worker: int
+    sessions: int
+    samples_per_s: float
+    per_session: list[float]
+    device: str
+    fps: float
+    ms_per_sample: float
+    sessions_per_worker: float
+
+
 class Results(TypedDict, total=False):
     """What `srssis bench` measured: results.json, and what the report is written from."""
 
@@ -253,6 +278,7 @@ class Results(TypedDict, total=False):
     latency: list[LatencyRow]
     albedo: list[AlbedoRow]
     motion: list[MotionRow]
+    scaleout: list[ScaleoutRow]
     images: list[ImageRow]
     errors: list[ErrorRow]
     notes: list[str]

@@ -26,7 +26,7 @@ from srssis.scene.gltf import load_gltf
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
 from srssis.scene.poses import load_poses
-from srssis.bench import albedo, client_cost, flicker, latency, live, motion, outer, quality, report, stream_cost
+from srssis.bench import albedo, client_cost, flicker, latency, live, motion, outer, quality, report, scaleout, stream_cost
 from srssis.bench.harness import chromium, serving
 from srssis.bench.path import bench_path
 from srssis.bench.rows import BandwidthRow, ErrorRow, ImageRow, ReferenceRow, Results, ServerRow
@@ -56,7 +56,7 @@ NOTES = [
 
 
 # what `tables` may name; None measures them all
-TABLES = ("quality", "albedo", "outer", "streams", "client", "latency", "motion", "flicker")
+TABLES = ("quality", "albedo", "outer", "streams", "client", "latency", "motion", "flicker", "scaleout")
 
 
 @dataclass
@@ -299,16 +299,17 @@ def _streams(sampler, scene: BenchScene, cameras: list[Camera], settings: Settin
     results["server"] += [ServerRow(**path_run, **r) for r in server]
 
 
-def _attempt(results: Results, what: str, scene: BenchScene, measure) -> None:
+def _attempt(results: Results, what: str, scene: BenchScene | str, measure) -> None:
     """One table's measurement of one scene; a failure is reported (errors, notes), not fatal:
     the other tables and scenes are still measured."""
+    name = scene if isinstance(scene, str) else scene.name
     try:
         measure()
     except Exception as exc:  # noqa: BLE001 - whatever broke, the rest of the run is still worth having
-        log.exception("bench: %s of %s failed", what, scene.name)
+        log.exception("bench: %s of %s failed", what, name)
         message = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-        results["errors"].append(ErrorRow(scene=scene.name, table=what, error=message))
-        results["notes"].append(f"{what} of {scene.name} was not measured: {message}")
+        results["errors"].append(ErrorRow(scene=name, table=what, error=message))
+        results["notes"].append(f"{what} of {name} was not measured: {message}")
 
 
 def _scene(context, server, scene: BenchScene, settings: Settings, results: Results, steps: Steps) -> None:
@@ -371,7 +372,7 @@ def run(settings: Settings, console: Console | None = None) -> Results:
     scenes = [bench_scene(arg, settings) for arg in settings.scenes]
     settings.out.mkdir(parents=True, exist_ok=True)
     results = Results(settings={k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(settings).items()},
-                      quality=[], references=[], albedo=[], outer=[], bandwidth=[], server=[], client=[], latency=[], motion=[], live_quality=[], flicker=[], images=[],
+                      quality=[], references=[], albedo=[], outer=[], bandwidth=[], server=[], client=[], latency=[], motion=[], live_quality=[], flicker=[], scaleout=[], images=[],
                       errors=[], notes=[*NOTES, *live.NOTES])
     t0 = time.monotonic()
     columns = (TextColumn("[bold]bench[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("{task.description}"))
@@ -385,6 +386,9 @@ def run(settings: Settings, console: Console | None = None) -> Results:
                     results["machine"], results["versions"] = _machine(page), _versions(page)
                     page.close()
                 _scene(context, server, scene, settings, results, steps)
+    if settings.tables is not None and "scaleout" in settings.tables or settings.tables is None and not settings.quick:
+        console.print("bench: scale-out on Ray (cornell; a local Ray instance, started and stopped)")
+        _attempt(results, "scale-out", "cornell", lambda: results["scaleout"].extend(scaleout.measure(settings.live_spp, settings.quick)))
     results["settings"]["seconds"] = round(time.monotonic() - t0, 1)
     report.write_report(results, settings.out)
     return results

@@ -7,7 +7,12 @@
   sample accumulated onto its last, as a live session does), through the render service on the
   in-process renderer, then on 1 and 2 workers whose threads add up to the cores.
 
-`python -m srssis.bench.scaleout` prints the figures as Markdown. Not a bench table yet.
+- a sketch of what one worker serves: sessions at the paper's ×4 of 1200² (300² samples) and
+  15 samples/s, from the per-sample time measured here at the live spp: a CPU figure on this
+  machine, a GPU one where the cuda variant runs (`device` says which).
+
+`srssis bench --table scaleout` puts them in the report ("Scale-out"; `measure`);
+`python -m srssis.bench.scaleout` prints them as Markdown.
 """
 
 from __future__ import annotations
@@ -21,7 +26,11 @@ import time
 from srssis.camera import Camera
 from srssis.render.accumulate import History
 from srssis.render.service import LocalRenderer, RenderService, SampleJob
+from srssis.render.variant import select_variant
 from srssis.scene import registry
+
+PAPER_SAMPLE = 300  # the paper's 1200² display at ×4
+PAPER_FPS = 15.0  # the paper's sampling rate
 
 
 def camera(step: int, session: int = 0) -> Camera:
@@ -111,6 +120,30 @@ def throughput(sessions: int = 4, size: int = 150, spp: int = 4, seconds: float 
             if ray.is_initialized():
                 ray.shutdown()
     return rows
+
+
+def sketch(spp: int, size: int = PAPER_SAMPLE, fps: float = PAPER_FPS, runs: int = 3) -> dict:
+    """Sessions one in-process worker serves at `fps` samples/s of size², from its median time per
+    sample (the first, which compiles and loads, not counted)."""
+    path = str(registry.resolve("cornell"))
+    local = LocalRenderer()
+    local.sample(SampleJob(path, camera(0), size, size, spp, seed=1))
+    times = []
+    for i in range(runs):
+        t0 = time.perf_counter()
+        local.sample(SampleJob(path, camera(i + 1), size, size, spp, seed=i + 2))
+        times.append(1000 * (time.perf_counter() - t0))
+    ms = statistics.median(times)
+    return {"kind": "sketch", "size": size, "spp": spp, "fps": fps, "device": f"{select_variant()}, {os.cpu_count()} cores",
+            "ms_per_sample": ms, "sessions_per_worker": 1000.0 / fps / ms}
+
+
+def measure(live_spp: int, quick: bool = False) -> list[dict]:
+    """Every scale-out row for the bench (rows.ScaleoutRow): the overhead, the throughput, the sketch."""
+    runs, seconds = (5, 6.0) if quick else (15, 20.0)
+    rows = [{"kind": "overhead", **r} for r in overhead(runs=runs)]
+    rows += [{"kind": "throughput", "sessions": 4, "size": 150, "spp": 4, **r} for r in throughput(seconds=seconds)]
+    return rows + [sketch(live_spp, runs=2 if quick else 3)]
 
 
 def main() -> None:

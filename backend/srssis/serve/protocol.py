@@ -39,6 +39,7 @@ class OptionsMessage(_Message):
     max_spp: int | None = Field(None, **bounds(OPTION_RANGES["max_spp"]))
     denoise: Literal[tuple(denoising.methods())] | None = None  # shared/constants.json denoise.methods
     accumulate: StrictBool | None = None  # false: the session's history is dropped
+    predict: Literal["off", "linear"] | None = None  # linear: samples where the camera will be (srssis.predict)
 
 
 class PingMessage(_Message):
@@ -105,11 +106,13 @@ def frame_message(seq: int, pose_seq: int, pose_t: float | None, meta: dict, siz
                        "bytes": size, "kbps": round(kbps, 1), "converged": converged})
 
 
-def error_message(message: str) -> str:
-    return json.dumps({"type": "error", "message": message})
+def error_message(message: str, code: str | None = None) -> str:
+    """An error in words; `code` where the page acts on it (shared/protocol.json down.error.code)."""
+    return json.dumps({"type": "error", "message": message, **({"code": code} if code else {})})
 
 
-def hello_message(session: str, codec: str, bitrate: int, mode: str, denoise: str, accumulate: bool) -> str:
-    """The session's settings as it opens (denoise and accumulate: what the options message changes)."""
+def hello_message(session: str, codec: str, bitrate: int, mode: str, denoise: str, accumulate: bool,
+                  predict: str = "off") -> str:
+    """The session's settings as it opens (denoise, accumulate, predict: what the options message changes)."""
     return json.dumps({"type": "hello", "session": session, "codec": codec, "bitrate": bitrate, "mode": mode,
-                       "denoise": denoise, "accumulate": accumulate})
+                       "denoise": denoise, "accumulate": accumulate, "predict": predict})

@@ -157,3 +157,14 @@ def test_the_report_table_gives_each_method_its_gain_over_todays_srssis():
     assert body[0][4] == "+0.00" and body[4][4] == "—"
     assert "4 samples/s, 250 ms latency, 16 spp" in text and "cornell fall short of the ceiling margin" in text
     assert "not measured" in MOTION.markdown({})
+
+
+def test_a_predicted_sample_is_where_a_steady_dolly_will_be_in_the_middle_of_its_use():
+    fps, rate, latency = 30.0, 4.0, 0.1  # a horizon of 0.37 s: within srssis.predict's bound
+    path = [Camera.look_at((0.01 * i, 1.0, 3.0), (0.01 * i, 1.0, 0.0)) for i in range(60)]  # 0.3 m/s sideways
+    k = 3
+    frame = motion.pose_frame(k, rate, fps)
+    got = motion.predicted_pose(path, k, rate, fps, latency)
+    ahead_s = motion.arrival(k, rate, latency) - frame / fps + 1 / rate
+    np.testing.assert_allclose(got.position, path[frame].position + [0.3 * ahead_s, 0, 0], atol=1e-9)
+    assert motion.predicted_pose(path[:1] * 60, k, rate, fps, latency) == path[0]  # at rest: the pose itself

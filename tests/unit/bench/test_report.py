@@ -171,6 +171,22 @@ def test_missing_sections_say_not_measured(tmp_path, results):
         assert NOT_MEASURED not in section_text(report, title), title
 
 
+def test_the_scale_out_table_is_there_when_measured_and_absent_when_not(tmp_path, results):
+    assert "Scale-out" not in write_report(results, tmp_path).read_text()  # not asked for: no section, no "not measured"
+    results["scaleout"] = [
+        {"kind": "overhead", "size": 150, "spp": 4, "in_process_ms": 195.9, "ray_ms": 221.6, "overhead_ms": 25.7,
+         "transport_ms": 23.8, "transport_min_ms": 6.9},
+        {"kind": "throughput", "sessions": 4, "size": 150, "spp": 4, "renderer": "2 Ray workers", "threads_per_worker": 1,
+         "samples_per_s": 7.5, "per_session": [2.0, 1.7, 1.9, 1.9]},
+        {"kind": "sketch", "size": 300, "spp": 16, "fps": 15.0, "device": "llvm_ad_rgb, 2 cores", "ms_per_sample": 2400.0,
+         "sessions_per_worker": 1000 / 15 / 2400},
+    ]
+    text = section_text(write_report(results, tmp_path).read_text(), "Scale-out")
+    assert "| 150² | 4 | 195.9 | 221.6 | +25.7 | 23.8 (6.9) |" in text
+    assert "| 2 Ray workers | 1 | 7.5 | 2.0, 1.7, 1.9, 1.9 |" in text
+    assert "| llvm_ad_rgb, 2 cores | 300² | 16 | 2400.0 | 15 | 0.03 |" in text and NOT_MEASURED not in text
+
+
 def test_empty_results(tmp_path):
     report = write_report({}, tmp_path).read_text()
     for title in ("Table 1", "Table 2", "Table 3", "Table 4", "Table 5", "Latency", "Images"):

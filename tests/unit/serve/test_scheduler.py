@@ -8,7 +8,8 @@ import pytest
 from srssis.camera import Camera
 from srssis.serve.protocol import OptionsMessage, PingMessage, PoseMessage
 from srssis.serve.session.options import SessionOptions
-from srssis.serve.session.scheduler import FIRST_SPP, MOVING_SPP_RANGE, CostMemory, Render, Resend, Scheduler
+from srssis.serve.session.cost import CostMemory, RenderCost
+from srssis.serve.session.scheduler import FIRST_SPP, MOVING_SPP_RANGE, Render, Resend, Scheduler
 
 W, H, SCALE = 192, 144, 4
 PIXELS = (W // SCALE) * (H // SCALE)
@@ -198,3 +199,56 @@ def test_the_cost_memory_forgets_the_least_recently_told():
     memory.remember("a", 3.0)
     memory.remember("c", 4.0)
     assert (memory.recall("a"), memory.recall("b"), memory.recall("c")) == (3.0, None, 4.0)
+
+
+def test_busy_workers_lower_the_rate_a_session_is_told_it_gets():
+    shares = [1.0]
+    scheduler = Scheduler(_options(target_rate=8), share=lambda: shares[0])
+    assert scheduler.affordable_rate(PIXELS) == 8  # nothing measured yet: the target
+    scheduler.measured(100.0, 1, PIXELS)  # 1 spp takes 100 ms: 10 a second alone
+    assert scheduler.affordable_rate(PIXELS) == 8
+    shares[0] = 0.25  # the workers shared among 4 sessions: 1 spp every 400 ms
+    assert scheduler.affordable_rate(PIXELS) == pytest.approx(2.5)
+    assert scheduler.budget_spp(PIXELS) == MOVING_SPP_RANGE[0]
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def _moving_pose(seq: int, t_ms: float) -> PoseMessage:
+    """A camera dollying sideways at 1 m/s (0.001 m per ms)."""
+    return PoseMessage(type="pose", seq=seq, t=t_ms, camera=Camera.look_at((0.001 * t_ms, 1, 3), (0.001 * t_ms, 1, 0)))
+
+
+def test_predicting_renders_where_the_camera_will_be_and_its_exact_pose_once_it_stops():
+    clock = _Clock()
+    scheduler = Scheduler(_options(target_rate=4, predict="linear"), clock=clock)
+    for seq, t in enumerate((0.0, 33.0)):
+        scheduler.receive(_moving_pose(seq, t))
+        clock.t += 0.033
+    clock.t -= 0.023  # 10 ms after the last pose came
+    scheduler.last_render_ms = 40.0
+    step = scheduler.next()
+    ahead_ms = 10.0 + 40.0 + 250.0  # since it came, the render, one sample interval
+    assert step.camera.position[0] == pytest.approx(0.001 * (33.0 + ahead_ms))
+    clock.t += 0.3  # no pose for 300 ms: the camera has stopped where it was last seen
+    assert scheduler.next().camera.position[0] == pytest.approx(0.033)
+    still = Scheduler(_options(target_rate=4), clock=clock)  # predict off (the default): the pose itself
+    for seq, t in enumerate((0.0, 33.0)):
+        still.receive(_moving_pose(seq, t))
+    assert still.next().camera.position[0] == pytest.approx(0.033)
+
+
+def test_one_stalled_render_does_not_sink_the_budget():
+    cost = RenderCost()
+    for _ in range(4):
+        cost.add(60.0, 30)  # 2 ms per path
+    cost.add(274.0, 21)  # one render the machine stalled
+    assert cost.per_path_ms == 2.0 and cost.paths_within(62.0) == 31.0
+    cost.add(274.0, 21)
+    assert cost.per_path_ms == 2.0  # two of five: still the median of the others

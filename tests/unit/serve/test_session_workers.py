@@ -35,6 +35,7 @@ def test_with_no_worker_a_session_says_so_and_resumes_when_one_returns(make_samp
         await _until(lambda: len(peer.messages("frame")) == 1)
         errors = [m["message"] for m in peer.messages("error")]
         assert len(errors) == 2 and all("no render worker is available" in e and "resumes" in e for e in errors)
+        assert {m.get("code") for m in peer.messages("error")} == {"no_workers"}  # the page acts on it
         assert not session.closed and peer.messages("frame")[0]["meta"]["spp"] == 4
         await session.close()
 

@@ -53,6 +53,7 @@ def results_json(results: Mapping) -> str:
 def report_markdown(results: Mapping, plots: dict[str, Path], out: Path) -> str:
     parts = [header_block(results), *(s.markdown(results) for s in SECTIONS), plots_section(results, plots, out),
              notes_section(results)]
+    parts = [p for p in parts if p]  # an optional table not asked for
     return "\n\n".join(parts) + "\n"
 
 

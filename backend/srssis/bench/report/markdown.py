@@ -159,7 +159,8 @@ def captioned_table(caption: str, header: Sequence[str], body: Iterable[Sequence
 @dataclass(frozen=True)
 class Section:
     """A section of the report over one list of the results: `## title`, then what `parts` makes
-    of the list's rows (those `keep` keeps), or "not measured" where there are none.
+    of the list's rows (those `keep` keeps), or "not measured" where there are none (an `optional`
+    section: nothing at all).
 
     A new table is a new Section: its title, the results key its rows are in, and a function
     (rows, results) → its paragraphs and tables (rows never empty), e.g. `captioned_table`."""
@@ -168,7 +169,10 @@ class Section:
     source: str
     parts: Callable[[list[Row], Mapping], Sequence[str]]
     keep: Callable[[Row], Any] | None = None
+    optional: bool = False  # a table measured only when asked for: left out, not "not measured", without rows
 
     def markdown(self, results: Mapping) -> str:
         rows = [r for r in rows_of(results, self.source) if self.keep is None or self.keep(r)]
+        if not rows and self.optional:
+            return ""
         return section(self.title, *(self.parts(rows, results) if rows else [NOT_MEASURED]))

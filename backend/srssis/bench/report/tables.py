@@ -13,6 +13,7 @@ from srssis.bench.report.markdown import (MISSING, Row, Section, captioned_table
                                           fmt_scale, fmt_signed, group_by, is_missing, key_value_table, section, unique)
 from srssis.bench.report.live_tables import FLICKER, LIVE_QUALITY, LIVE_STREAMS
 from srssis.bench.report.motion_table import MOTION
+from srssis.bench.report.scaleout_table import SCALEOUT
 from srssis.bench.report.quality_table import QUALITY
 from srssis.bench.rows import (ALBEDO_FOOTPRINT, ALBEDO_ONE_TAP, IRRADIANCE_STREAM, NATIVE_STREAM, SERVER_NATIVE,
                                SERVER_SAMPLE, AlbedoRow, BandwidthRow, ClientRow, ImageRow, LatencyRow, OuterRow, ServerRow)
@@ -205,5 +206,6 @@ SECTIONS = [
     LIVE_STREAMS,
     Section("Latency", "latency", latency_parts),
     MOTION,
+    SCALEOUT,
     Section("Images", "images", images_parts, keep=lambda r: r.get("path")),
 ]

@@ -27,7 +27,8 @@ from srssis.serve.session.limits import ErrorLimiter, MessageRate
 from srssis.serve.session.liveness import Watchdog
 from srssis.serve.session.options import SessionOptions
 from srssis.serve.session.peer import Peer
-from srssis.serve.session.scheduler import CostMemory, Render, Scheduler
+from srssis.serve.session.cost import CostMemory
+from srssis.serve.session.scheduler import Render, Scheduler
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +60,7 @@ class LiveSession:
         self.last_refusal = ""
         self.keyframe_requested = False
         self.history: History | None = None  # the last sample sent, for the next one to accumulate onto
+        self._sent_meta: dict | None = None  # what the last rendered frame's metadata added (a resend repeats it)
         self.closed = False
         self._wake = asyncio.Event()
         self._tasks: list[asyncio.Task] = []
@@ -90,7 +92,8 @@ class LiveSession:
     def _hello(self) -> None:
         self.watchdog.opened()
         o = self.options
-        self.peer.send(protocol.hello_message(self.id, o.codec, self.video.encoder.bitrate, o.mode, o.denoise, o.accumulate))
+        self.peer.send(protocol.hello_message(self.id, o.codec, self.video.encoder.bitrate, o.mode, o.denoise, o.accumulate,
+                                              o.predict))
 
     def receive(self, raw) -> None:
         """One message from the client, as it came off the channel. It never raises (it runs inside
@@ -117,9 +120,9 @@ class LiveSession:
             log.exception("session %s: a message could not be handled", self.id)
             self._reject("the server could not handle this message")
 
-    def _reject(self, why: str) -> None:
+    def _reject(self, why: str, code: str | None = None) -> None:
         if self.errors.allow():
-            self.peer.send(protocol.error_message(why))
+            self.peer.send(protocol.error_message(why, code))
 
     def _keyframe_requested(self) -> None:
         """The browser lost a frame: the next frame is a keyframe, or the last again if at rest."""
@@ -150,7 +153,7 @@ class LiveSession:
                     sample = await self._render(step) if isinstance(step, Render) else step.sample
                 except NoWorkers as exc:  # every render worker is gone: say so, and try again shortly
                     log.warning("session %s: %s", self.id, exc)
-                    self._reject(str(exc))
+                    self._reject(str(exc), code="no_workers")
                     await asyncio.sleep(NO_WORKERS_RETRY_S)
                     self._wake.set()
                     continue
@@ -158,10 +161,13 @@ class LiveSession:
                     continue
                 self.scheduler.sent(sample, step)
                 self.history = History.of(sample) if self._accumulating else None
-                # a resend's metadata is its first sending's (render_ms, frame_spp): the page sees the same sample
+                # a resend's metadata is its first sending's: the page sees the same sample again
+                if isinstance(step, Render) or self._sent_meta is None:
+                    self._sent_meta = {"accumulate": self._accumulating, "frame_spp": self.scheduler.last_spp,
+                                       "rate": round(self.scheduler.affordable_rate(sample.width * sample.height), 2)}
                 packets, text = await loop.run_in_executor(ENCODING, self.video.encode, sample, step.pose,
                                                            self.scheduler.last_render_ms, self.scheduler.converged(sample),
-                                                           {"accumulate": self._accumulating, "frame_spp": self.scheduler.last_spp})
+                                                           self._sent_meta)
                 self.peer.send(text)  # the metadata first: the frame it describes follows on the track
                 self.peer.push(packets)
                 self.video.sent()

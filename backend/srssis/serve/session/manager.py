@@ -10,7 +10,7 @@ from srssis.serve.security import new_token
 from srssis.serve.session.live import LiveSession
 from srssis.serve.session.memory import Releaser
 from srssis.serve.session.options import SessionOptions
-from srssis.serve.session.scheduler import CostMemory
+from srssis.serve.session.cost import CostMemory
 
 
 MAX_SESSIONS_PER_CLIENT = 8  # live sessions one client address may hold at once

@@ -35,11 +35,12 @@ class SessionRequest(BaseModel):
     bitrate: int = Field(conventions.constants()["stream"]["bitrate_bps"], **bounds(_LIMITS["bitrate"]))
     denoise: Denoise = denoising.settings()["session_default"]  # what cleans each sample's irradiance (OIDN or nothing)
     accumulate: bool = True  # each sample starts from the last one's irradiance, reprojected (srssis.render.accumulate)
+    predict: Literal["off", "linear"] = "off"  # linear: each sample where the camera will be when shown (srssis.predict)
 
 
 class SessionOptions(SessionRequest):
     """A session's options: the request's fields and the file its scene name resolved to. The
-    options message changes scale, target_rate, max_spp, denoise and accumulate (scheduler.py
+    options message changes scale, target_rate, max_spp, denoise, accumulate and predict (scheduler.py
     CHANGEABLE_OPTIONS); each change is validated again."""
 
     model_config = ConfigDict(validate_assignment=True)

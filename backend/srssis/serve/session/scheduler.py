@@ -18,24 +18,29 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   (tests/unit/serve/test_scheduler.py).
 - A new session starts from the cost that sessions of the same scene measured last (CostMemory),
   so its first frame has its share's spp rather than `FIRST_SPP`.
+- With `predict` "linear", a new view is rendered where the camera will be when its sample is
+  shown (srssis.predict): the last poses extrapolated by the time since the latest arrived, the
+  render time and one sample interval. A camera that sent no pose for `predict.MAX_GAP_MS` has
+  stopped: its exact pose is rendered (and refined), not a guess past it.
 """
 
 from __future__ import annotations
 
-from collections import OrderedDict
+import time
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from srssis.camera import Camera
+from srssis.predict import PosePredictor
 from srssis.render.shapes import sample_camera
+from srssis.serve.session.cost import RenderCost
 from srssis.serve.protocol import OptionsMessage, PoseMessage
 
 MOVING_SPP_RANGE = (1, 64)
 FIRST_SPP = 4  # before the first render has been measured
-REMEMBERED_COSTS = 32  # scenes (and modes) whose last measured cost a new session starts from
-CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate")
+CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate", "predict")
 
 
 @dataclass(frozen=True)
@@ -60,36 +65,21 @@ class Resend:
     sample: object
 
 
-class CostMemory:
-    """The last cost per path measured by any session, per key (scene, mode, denoiser), for the next
-    session to start from; the least recently told forgotten beyond `size`."""
-
-    def __init__(self, size: int = REMEMBERED_COSTS):
-        self.size = size
-        self._costs: OrderedDict[tuple, float] = OrderedDict()
-
-    def recall(self, key: tuple) -> float | None:
-        return self._costs.get(key)
-
-    def remember(self, key: tuple, cost_ms_per_path: float) -> None:
-        self._costs[key] = cost_ms_per_path
-        self._costs.move_to_end(key)
-        while len(self._costs) > self.size:
-            self._costs.popitem(last=False)
-
-
 class Scheduler:
     """One session's sampling state: the latest pose, the last sample sent and the render cost
     (`cost_ms_per_path`: where to start, None: `first_spp` until measured); `share()`: the part of
     a render thread's time this session may plan for now."""
 
     def __init__(self, options, spp_range: tuple[int, int] = MOVING_SPP_RANGE, first_spp: int = FIRST_SPP,
-                 cost_ms_per_path: float | None = None, share: Callable[[], float] = lambda: 1.0):
-        self.options = options  # SessionOptions: sample_size(), target_rate, max_spp
-        self.spp_range, self.first_spp, self.share = spp_range, first_spp, share
+                 cost_ms_per_path: float | None = None, share: Callable[[], float] = lambda: 1.0,
+                 clock: Callable[[], float] = time.monotonic):
+        self.options = options  # SessionOptions: sample_size(), target_rate, max_spp, predict
+        self.spp_range, self.first_spp, self.share, self.clock = spp_range, first_spp, share, clock
+        self.predictor = PosePredictor()
+        self.pose_arrived = 0.0  # when the latest pose came (clock)
         self.pose: PoseMessage | None = None
         self.sample = None  # the last sample sent (camera, width, height, spp)
-        self.cost_ms_per_path = cost_ms_per_path
+        self.cost = RenderCost(cost_ms_per_path)
         self.last_render_ms = 0.0
         self.last_spp = 0  # paths per pixel the last render added
         self.options_version = 0  # counts the options messages taken
@@ -99,6 +89,9 @@ class Scheduler:
         """Takes a parsed client message; True when it gives the sampler something new to do."""
         if isinstance(message, PoseMessage):
             if self.pose is None or message.seq >= self.pose.seq:  # coalesced: only the latest matters
+                if self.pose is None or message.seq > self.pose.seq:  # (a pose sent again is no motion)
+                    self.predictor.add(message.t, message.camera)
+                    self.pose_arrived = self.clock()
                 self.pose = message
                 return True
             return False
@@ -120,15 +113,27 @@ class Scheduler:
         if self.cost_ms_per_path is None:
             return self.first_spp
         budget_ms = 1000.0 / self.options.target_rate * self.share()
-        spp = int(budget_ms / (self.cost_ms_per_path * pixels))
+        spp = int(self.cost.paths_within(budget_ms) / pixels)
         return int(np.clip(spp, *self.spp_range))
+
+    @property
+    def cost_ms_per_path(self) -> float | None:
+        return self.cost.per_path_ms
+
+    def affordable_rate(self, pixels: int) -> float:
+        """The samples per second this session's share affords at the fewest spp, at most its target:
+        below the target when the workers are too busy (back-pressure: the session's rate goes down,
+        no queue grows, as a session waits for each render before it asks for the next)."""
+        if self.cost_ms_per_path is None:
+            return float(self.options.target_rate)
+        ms = self.cost.ms(pixels * self.spp_range[0]) / self.share()
+        return min(float(self.options.target_rate), 1000.0 / ms)
 
     def measured(self, ms: float, spp: int, pixels: int) -> None:
         """A render of `spp` paths per pixel over `pixels` took `ms` (its own time, not the wait for
-        its turn): update the cost per path (the mean of the last measure and this one)."""
+        its turn): the cost model learns it (cost.RenderCost)."""
         self.last_render_ms, self.last_spp = ms, spp
-        cost = max(ms, 1e-3) / (spp * pixels)  # a render timed at 0 ms (a coarse clock) is not free
-        self.cost_ms_per_path = cost if self.cost_ms_per_path is None else 0.5 * (self.cost_ms_per_path + cost)
+        self.cost.add(ms, spp * pixels)
 
     # --- the decision --------------------------------------------------------------------------
     def converged(self, sample) -> bool:
@@ -140,7 +145,7 @@ class Scheduler:
         if pose is None:
             return None
         width, height = self.options.sample_size()
-        camera = pose.camera.with_aspect(width / height)
+        camera = self.camera_to_render(pose).with_aspect(width / height)
         last = self.sample
         # the sample's camera is as rendered (clip planes snapped: srssis.render.shapes), so compare so
         same_view = (last is not None and (last.width, last.height) == (width, height)
@@ -152,6 +157,14 @@ class Scheduler:
             return Render(pose, camera, width, height, min(spp, self.options.max_spp - last.spp), previous=last,
                           options_version=self.options_version)
         return Render(pose, camera, width, height, min(spp, self.options.max_spp), options_version=self.options_version)
+
+    def camera_to_render(self, pose: PoseMessage) -> Camera:
+        """The pose's camera, or, predicting, where it will be when this frame's sample is shown."""
+        since_ms = 1000.0 * (self.clock() - self.pose_arrived)
+        if self.options.predict != "linear" or since_ms > self.predictor.max_gap_ms:
+            return pose.camera
+        horizon = since_ms + self.last_render_ms + 1000.0 / self.options.target_rate
+        return self.predictor.predict(horizon) or pose.camera
 
     def sent(self, sample, step: Render | Resend | None = None) -> None:
         """`sample` went out: the next decision refines it (or moves on from it). One rendered for a

@@ -1,0 +1,63 @@
+"""Sampling where the camera will be (srssis.predict): exact at rest, exact on a path of constant
+linear and angular velocity, the last pose where there is no motion to trust, a FOV margin that
+grows with the turn."""
+
+import math
+
+import numpy as np
+import pytest
+
+from srssis.camera import Camera
+from srssis.predict import MAX_HORIZON_MS, PosePredictor
+
+
+def _on_path(t_ms: float, speed=(0.002, 0.0, -0.001), yaw_deg_per_ms=0.09, fov=50.0) -> Camera:
+    """A camera moving at constant velocity and turning about y at a constant rate."""
+    yaw = math.radians(yaw_deg_per_ms * t_ms)
+    eye = np.array([0.0, 1.5, 3.0]) + np.array(speed) * t_ms
+    forward = np.array([-math.sin(yaw), 0.0, -math.cos(yaw)])
+    return Camera.look_at(eye, eye + forward, fov=fov)
+
+
+def _predictor(times, **kw) -> PosePredictor:
+    predictor = PosePredictor(**kw)
+    for t in times:
+        predictor.add(t, _on_path(t))
+    return predictor
+
+
+def test_a_camera_at_rest_is_predicted_exactly_where_it_is():
+    still = PosePredictor()
+    pose = _on_path(0.0)
+    still.add(0.0, pose)
+    assert still.predict(120.0) == pose  # one pose: no motion
+    still.add(33.0, pose)
+    assert still.predict(120.0) == pose  # the same pose again: zero velocity
+    assert PosePredictor().predict(100.0) is None
+
+
+def test_constant_motion_is_extrapolated_exactly():
+    predictor = _predictor([0.0, 33.0, 66.0])
+    got, want = predictor.predict(150.0), _on_path(66.0 + 150.0)
+    np.testing.assert_allclose(got.matrix, want.matrix, atol=1e-9)
+    assert got.fov == want.fov  # no margin asked for
+    assert predictor.predict(0.0) == _on_path(66.0)
+
+
+def test_no_motion_is_trusted_across_a_long_gap_or_a_clock_that_goes_back_and_the_horizon_is_bounded():
+    assert _predictor([0.0, 400.0]).predict(100.0) == _on_path(400.0)  # rested, then moved: no velocity yet
+    assert _predictor([50.0, 10.0]).predict(100.0) == _on_path(10.0)  # time went back: start again
+    far = _predictor([0.0, 33.0]).predict(10 * MAX_HORIZON_MS)
+    np.testing.assert_allclose(far.matrix, _on_path(33.0 + MAX_HORIZON_MS).matrix, atol=1e-9)
+
+
+@pytest.mark.parametrize("margin", [0.5, 1.0])
+def test_the_fov_margin_grows_with_the_turn_and_is_capped(margin):
+    predictor = _predictor([0.0, 33.0], fov_margin=margin, max_margin_deg=20.0)
+    turn = 0.09 * 100.0  # degrees turned in a 100 ms horizon
+    assert predictor.predict(100.0).fov == pytest.approx(50.0 + margin * turn)
+    assert predictor.predict(MAX_HORIZON_MS).fov == pytest.approx(50.0 + 20.0)  # capped (45° turned)
+    straight = PosePredictor(fov_margin=margin)
+    straight.add(0.0, _on_path(0.0, yaw_deg_per_ms=0.0))
+    straight.add(33.0, _on_path(33.0, yaw_deg_per_ms=0.0))
+    assert straight.predict(100.0).fov == 50.0  # no turn, no margin
