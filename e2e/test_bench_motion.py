@@ -12,7 +12,7 @@ import pytest
 
 from srssis.bench import motion
 
-METHODS = (motion.RAW, motion.DENOISED, motion.ACCUMULATED)
+METHODS = (motion.RAW, motion.DENOISED, motion.ACCUMULATED, motion.PREDICTED)
 
 
 @pytest.fixture(scope="module")

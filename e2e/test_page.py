@@ -151,7 +151,7 @@ def test_a_server_without_render_workers_is_said_in_words_until_one_is_back(page
     notice say so, the session stays open; the next frame says a worker is back."""
     _open(page, server, scene="cornell", ui=0, **SMALL)
     page.evaluate("() => window.srssis.connect()")
-    _wait(page, "() => window.srssis.stats.framesMatched >= 1", 60, "a first frame")
+    _wait(page, "() => window.srssis.app.lastFrameMessage?.converged", 60, "a converged view (no frame on its way)")
     said = "no render worker is available (worker 0: down); rendering resumes when one returns"
     page.evaluate("(m) => window.srssis.app.live.onChannelMessage(JSON.stringify({type: 'error', message: m, code: 'no_workers'}))", said)
     status = page.evaluate("() => window.srssis.status")
@@ -181,6 +181,11 @@ def test_the_panel_changes_the_live_session(page, server, tmp_path):
     _gui(page).locator(".lil-controller", has_text="magnification").locator("select").select_option(label="2")
     _wait(page, "() => window.srssis.app.lastFrameMessage?.meta.width === 64", what="the stream's samples at magnification 2")
     assert page.evaluate("() => window.srssis.app.live.session") == first_session  # the same session, not a still or a new one
+    assert page.evaluate("() => window.srssis.stats.predict") == "linear"  # the default
+    _gui(page).locator(".lil-controller", has_text="predict the pose").locator("select").select_option("off")
+    page.evaluate("() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.05; window.srssis.setCamera(c); }")
+    _wait(page, "() => window.srssis.stats.predict === 'off'", what="the session sampling at the pose itself")
+    assert page.evaluate("() => window.srssis.app.live.session") == first_session
     # the mode control follows connect({mode}), and pixel mode's stats say what it shows
     page.evaluate("() => window.srssis.connect({mode: 'pixel'})")
     assert _gui(page).locator(".lil-controller", has_text="mode (pixel").locator("select").input_value() == "pixel"
@@ -283,6 +288,8 @@ CASES = [  # query -> (what the options hold, what a problem line says; None: no
     ("codec=av1", {"codec": "h264"}, 'codec="av1" is not one of h264, vp8: using "h264"'),
     ("denoise=off&accumulate=no&msaa=maybe", {"denoise": "off", "accumulate": False, "msaa": True}, 'msaa="maybe" is not 0 or 1'),
     ("view=filter&mode=pixel&source=still", {"view": "filter", "mode": "pixel", "source": "still"}, None),
+    ("predict=off", {"predict": "off"}, None),
+    ("predict=quadratic", {"predict": "linear"}, 'predict="quadratic" is not one of off, linear: using "linear"'),
 ]
 
 

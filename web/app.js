@@ -17,7 +17,7 @@ import { createUi } from './ui.js';
 
 // Options the running live session takes from the page at once (the "options" message), by the
 // page's name and the message's; mode and codec need a new session (the panel's reconnect).
-const LIVE_OPTIONS = { scale: 'scale', targetRate: 'target_rate', maxSpp: 'max_spp', denoise: 'denoise', accumulate: 'accumulate' };
+const LIVE_OPTIONS = { scale: 'scale', targetRate: 'target_rate', maxSpp: 'max_spp', denoise: 'denoise', accumulate: 'accumulate', predict: 'predict' };
 
 export class App {
   // What main.js loaded: shared/constants.json, shared/protocol.json, the page's options, the

@@ -32,6 +32,7 @@ function spec(constants, protocol, defaultScene) {
     // the live session's server-side cleaning (README "Denoising and accumulation"): changed live
     denoise: ['denoise', 'choice', constants.denoise.session_default, constants.denoise.methods],
     accumulate: ['accumulate', 'flag', true],
+    predict: ['predict', 'choice', 'linear', up.predict.enum], // samples where the camera will be (srssis.predict); 'off': at the pose
     ui: ['ui', 'flag', true],
     outer: ['outer', 'flag', constants.superres.outer],
     interp: ['interpolate', 'flag', constants.superres.interpolate],

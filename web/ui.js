@@ -46,6 +46,7 @@ export function createUi(app) {
   live.add(o, 'maxSpp', 1, 4096, 1).name('spp when resting').onChange(set('maxSpp'));
   live.add(o, 'denoise', app.constants.denoise.methods).name('denoise (server)').onChange(set('denoise'));
   live.add(o, 'accumulate').name('accumulate (server)').onChange(set('accumulate'));
+  live.add(o, 'predict', app.protocol.up.options.properties.predict.enum).name('predict the pose (server)').onChange(set('predict'));
   live.add({ connect: () => app.connect().catch(() => {}) }, 'connect').name('reconnect');
   live.add({ disconnect: () => app.disconnect() }, 'disconnect');
   const filter = gui.addFolder('filter (paper defaults)');

@@ -238,7 +238,7 @@ def test_predicting_renders_where_the_camera_will_be_and_its_exact_pose_once_it_
     assert step.camera.position[0] == pytest.approx(0.001 * (33.0 + ahead_ms))
     clock.t += 0.3  # no pose for 300 ms: the camera has stopped where it was last seen
     assert scheduler.next().camera.position[0] == pytest.approx(0.033)
-    still = Scheduler(_options(target_rate=4), clock=clock)  # predict off (the default): the pose itself
+    still = Scheduler(_options(target_rate=4, predict="off"), clock=clock)  # predict off: the pose itself
     for seq, t in enumerate((0.0, 33.0)):
         still.receive(_moving_pose(seq, t))
     assert still.next().camera.position[0] == pytest.approx(0.033)

@@ -163,7 +163,8 @@ class LiveSession:
                 self.history = History.of(sample) if self._accumulating else None
                 # a resend's metadata is its first sending's: the page sees the same sample again
                 if isinstance(step, Render) or self._sent_meta is None:
-                    self._sent_meta = {"accumulate": self._accumulating, "frame_spp": self.scheduler.last_spp,
+                    self._sent_meta = {"accumulate": self._accumulating, "predict": self.options.predict,
+                                       "frame_spp": self.scheduler.last_spp,
                                        "rate": round(self.scheduler.affordable_rate(sample.width * sample.height), 2)}
                 packets, text = await loop.run_in_executor(ENCODING, self.video.encode, sample, step.pose,
                                                            self.scheduler.last_render_ms, self.scheduler.converged(sample),

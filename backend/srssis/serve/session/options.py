@@ -35,7 +35,7 @@ class SessionRequest(BaseModel):
     bitrate: int = Field(conventions.constants()["stream"]["bitrate_bps"], **bounds(_LIMITS["bitrate"]))
     denoise: Denoise = denoising.settings()["session_default"]  # what cleans each sample's irradiance (OIDN or nothing)
     accumulate: bool = True  # each sample starts from the last one's irradiance, reprojected (srssis.render.accumulate)
-    predict: Literal["off", "linear"] = "off"  # linear: each sample where the camera will be when shown (srssis.predict)
+    predict: Literal["off", "linear"] = "linear"  # each sample where the camera will be when shown (srssis.predict)
 
 
 class SessionOptions(SessionRequest):

@@ -18,7 +18,7 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   (tests/unit/serve/test_scheduler.py).
 - A new session starts from the cost that sessions of the same scene measured last (CostMemory),
   so its first frame has its share's spp rather than `FIRST_SPP`.
-- With `predict` "linear", a new view is rendered where the camera will be when its sample is
+- With `predict` "linear" (the default), a new view is rendered where the camera will be when its sample is
   shown (srssis.predict): the last poses extrapolated by the time since the latest arrived, the
   render time and one sample interval. A camera that sent no pose for `predict.MAX_GAP_MS` has
   stopped: its exact pose is rendered (and refined), not a guess past it.
