@@ -3,13 +3,13 @@ render next, at what spp, whether to refine the last sample or start afresh, and
 
 - Poses are coalesced: only the latest (highest `seq`) matters.
 - A new view (pose, sample size) is rendered with the spp that one frame can afford at the
-  session's `target_rate`, from the measured cost per path (`FIRST_SPP` before any measure),
-  clamped to `MOVING_SPP_RANGE` and to `max_spp`.
+  session's `target_rate`, from the measured cost per path (the median of the last renders:
+  cost.RenderCost; `FIRST_SPP` before any measure), clamped to `MOVING_SPP_RANGE` and to `max_spp`.
 - A resting view is refined in steps of that same budget up to `max_spp`, never beyond, so a new
   pose waits at most one frame's budget; once refined to `max_spp` it has converged and nothing
   more is sent, except the last frame again when the encoder's next frame must be a keyframe (a
   keyframe request at rest: the client needs a decodable frame).
-- Options (scale, rate, max_spp, denoise, accumulate) changed by the client start the view
+- Options (scale, rate, max_spp, denoise, accumulate, predict) changed by the client start the view
   afresh; a sample whose render began before the change is sent, but not refined.
 - Sessions share the render threads evenly: each plans for its `share` of one (the service's
   live_share: the threads split among the sessions active now) and is timed by its own render,
@@ -18,9 +18,9 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   (tests/unit/serve/test_scheduler.py).
 - A new session starts from the cost that sessions of the same scene measured last (CostMemory),
   so its first frame has its share's spp rather than `FIRST_SPP`.
-- With `predict` "linear" (the default), a new view is rendered where the camera will be when its sample is
-  shown (srssis.predict): the last poses extrapolated by the time since the latest arrived, the
-  render time and one sample interval. A camera that sent no pose for `predict.MAX_GAP_MS` has
+- With `predict` "linear" (the default), a new view is rendered where the camera will be when
+  its sample is shown (srssis.predict): the last poses extrapolated by the time since the latest
+  arrived, the render time and one sample interval. A camera that sent no pose for `predict.MAX_GAP_MS` has
   stopped: its exact pose is rendered (and refined), not a guess past it.
 """
 
