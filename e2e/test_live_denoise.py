@@ -32,8 +32,10 @@ def _get(url, token):
 
 
 def _last_frame(page) -> dict:
-    """The newest sample's buffers and the message it came with, read in one task of the page."""
+    """The newest sample's buffers, the message it came with and the stats, read in one task of
+    the page (a frame that comes between two reads would make them disagree)."""
     return page.evaluate("""() => ({b: window.srssis.readSampleBuffers('newer'), message: window.srssis.app.lastFrameMessage,
+                                    stats: window.srssis.stats,
                                     id: window.srssis.app.live.session, token: window.srssis.app.live.token})""")
 
 
@@ -82,7 +84,7 @@ def test_denoised_accumulated_frames_decode_to_what_the_server_sent(page, server
     meta = got["b"]["meta"]
     assert meta == got["message"]["meta"]  # the sample shown is the one the message describes
     assert (meta["denoise"], meta["accumulate"], meta["spp"]) == ("oidn", True, SPP) and meta["denoise_ms"] > 0
-    stats = _stats(page)
+    stats = got["stats"]
     assert (stats["denoise"], stats["accumulate"]) == ("oidn", True)  # the session's, from its hello and frames
     assert stats["denoiseMs"] == meta["denoise_ms"] and stats["historySpp"] == meta["history_spp"]
     # the decoded frame is the sent (denoised) one, within the bounds test_live.py holds the default stream to
@@ -99,7 +101,7 @@ def test_denoised_accumulated_frames_decode_to_what_the_server_sent(page, server
     got = _last_frame(page)
     meta = got["message"]["meta"]
     assert (meta["denoise"], meta["accumulate"]) == ("oidn", True) and meta["history_spp"] > meta["spp"] == SPP, meta
-    assert _stats(page)["historySpp"] == meta["history_spp"]
+    assert got["stats"]["historySpp"] == meta["history_spp"]
     sent = _sent(server, got)
     luma_err = _luma_error(_received(got), sent)
     # luma as at rest; the mean blue error after a move is ~1.5 levels, in every mode (~1.0 at rest):

@@ -5,6 +5,9 @@ held constant (position: linearly; rotation: about the last turn's axis, at its 
 - Fewer than two poses, or a last pose older than `max_gap_ms` before the one before it (the camera
   rested, then moved again), or a horizon of 0: the last pose, exactly.
 - The horizon is clamped to `max_horizon_ms`: past that, a guess is worse than the last pose.
+- A shift under `MIN_SHIFT_M` and a turn under `MIN_TURN_DEG` over the horizon: the last pose
+  exactly. The page re-sends a camera its orbit controls re-derived (float noise, 1e-7), and a
+  guess from that noise would be a new view to render, and then the exact pose once more.
 - `fov_margin` (degrees of vertical FOV per degree the camera would turn in the horizon) widens
   the sample's FOV with the angular speed, up to `max_margin_deg`, so that a turn that slows or
   speeds up still lands inside the sample. 0 keeps the FOV as it is.
@@ -29,6 +32,8 @@ MAX_GAP_MS = 250.0  # poses further apart than this are no motion to extrapolate
 MAX_HORIZON_MS = 500.0
 MAX_MARGIN_DEG = 30.0
 MAX_FOV = 150.0  # a widened FOV at most this (shared/camera.schema.json allows up to 179)
+MIN_SHIFT_M = 1e-3
+MIN_TURN_DEG = 0.05
 KEPT = 3
 
 
@@ -82,6 +87,8 @@ class PosePredictor:
         motion = self.motion()
         h = min(max(horizon_ms, 0.0), self.max_horizon_ms)
         if h == 0 or motion is STILL:
+            return last
+        if np.linalg.norm(motion.linear) * h < MIN_SHIFT_M and motion.turn_deg_per_ms * h < MIN_TURN_DEG:
             return last
         return extrapolate(last, motion, h, self.fov_margin, self.max_margin_deg)
 

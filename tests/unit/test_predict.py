@@ -33,6 +33,11 @@ def test_a_camera_at_rest_is_predicted_exactly_where_it_is():
     assert still.predict(120.0) == pose  # one pose: no motion
     still.add(33.0, pose)
     assert still.predict(120.0) == pose  # the same pose again: zero velocity
+    m = pose.matrix.copy()
+    m[:3, 3] += 1e-7  # the page's orbit controls re-derive its camera: float noise, no motion
+    noisy = pose.model_copy(update={"matrixWorld": m.T.ravel().tolist()})
+    still.add(50.0, noisy)
+    assert still.predict(300.0) == noisy
     assert PosePredictor().predict(100.0) is None
 
 
