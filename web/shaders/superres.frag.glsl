@@ -69,24 +69,8 @@ float normalWeight(float d) {
   float x = max(d, 0.0);
 #if NORMAL_SQUARINGS < 0
   x = pow(x, normalPower);
-#endif
-#if NORMAL_SQUARINGS >= 1
-  x *= x;
-#endif
-#if NORMAL_SQUARINGS >= 2
-  x *= x;
-#endif
-#if NORMAL_SQUARINGS >= 3
-  x *= x;
-#endif
-#if NORMAL_SQUARINGS >= 4
-  x *= x;
-#endif
-#if NORMAL_SQUARINGS >= 5
-  x *= x;
-#endif
-#if NORMAL_SQUARINGS >= 6
-  x *= x;
+#else
+  for (int i = 0; i < NORMAL_SQUARINGS; ++i) x *= x; // a constant bound: unrolled
 #endif
   return max(normalFloor, x);
 }
