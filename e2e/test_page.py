@@ -289,6 +289,8 @@ CASES = [  # query -> (what the options hold, what a problem line says; None: no
     ("denoise=off&accumulate=no&msaa=maybe", {"denoise": "off", "accumulate": False, "msaa": True}, 'msaa="maybe" is not 0 or 1'),
     ("view=filter&mode=pixel&source=still", {"view": "filter", "mode": "pixel", "source": "still"}, None),
     ("predict=off", {"predict": "off"}, None),
+    ("motionfps=0", {"motionFps": 0}, None),
+    ("motionfps=100", {"motionFps": 60}, 'motionfps="100" is above 60: using 60'),
     ("predict=quadratic", {"predict": "linear"}, 'predict="quadratic" is not one of off, linear: using "linear"'),
 ]
 

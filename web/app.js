@@ -14,6 +14,7 @@ import { LiveSampleSource } from './sources/live.js';
 import { SessionController } from './sources/session-controller.js';
 import { ViewStats } from './stats.js';
 import { createUi } from './ui.js';
+import { MotionResolution } from './motion-resolution.js';
 
 // Options the running live session takes from the page at once (the "options" message), by the
 // page's name and the message's; mode and codec need a new session (the panel's reconnect).
@@ -33,7 +34,9 @@ export class App {
       onOpen: () => { this.lastPose = null; this.syncLiveOptions(); this.sendPose(); this.loop(); }, onError: (e) => this.setStatus(`live: ${e.message}`),
       onEvent: (name, detail) => this.onSessionEvent(name, detail) });
     this.viewStats = new ViewStats();
-    Object.assign(this, { pixelFrame: null, reference: null, lastPose: null, lastFrameMessage: undefined, looping: false, dirty: false, drawnCameraKey: null, pending: null, ui: null });
+    this.motion = new MotionResolution(this.renderer.getContext(), constants.motion_resolution);
+    this.motion.setFps(this.options.motionFps);
+    Object.assign(this, { pixelFrame: null, reference: null, lastPose: null, lastFrameMessage: undefined, looping: false, dirty: false, drawnCameraKey: null, pending: null, ui: null, fullNext: false, sharpenTimer: null });
     this.resize();
     const size = new THREE.Box3().setFromObject(this.scene).getSize(new THREE.Vector3()).length();
     this.controls = new Navigation(this.camera, this.canvas, { frame: () => this.frameScene(), speed: THREE.MathUtils.clamp(size / 6, 0.5, 20) });
@@ -187,6 +190,7 @@ export class App {
   setOptions(options) {
     const resize = ['width', 'height', 'msaa'].some((k) => k in options && options[k] !== this.options[k]);
     Object.assign(this.options, options);
+    if ('motionFps' in options) this.motion.setFps(options.motionFps);
     this.syncLiveOptions();
     if (resize) this.resize();
     this.pipeline.setOptions(this.options);
@@ -224,16 +228,34 @@ export class App {
       this.viewStats.drawn(performance.now() - t0, { newer: this.pixelFrame, size: this.pixelFrame ? [this.pixelFrame.meta.width, this.pixelFrame.meta.height] : [0, 0] });
     } else {
       const alpha = this.interpolationAlpha();
-      this.drawnCameraKey = cameraKey(this.camera);
+      const key = cameraKey(this.camera);
+      const renderScale = this.motion.scaleFor(key !== this.drawnCameraKey && !this.fullNext);
+      this.drawnCameraKey = key;
       this.dirty = false;
+      this.fullNext = false;
       const view = this.options.view === 'error' && !this.reference ? 'final' : this.options.view; // error: needs a reference
-      this.pipeline.drawFinal({ camera: this.camera, view, alpha, reference: this.reference });
-      this.viewStats.drawn(performance.now() - t0, { newer: this.samples.newer, size: this.size() });
+      this.pipeline.drawFinal({ camera: this.camera, view, alpha, reference: this.reference, renderScale });
+      this.motion.submitted(renderScale);
+      if (renderScale < 1) this.sharpenAtRest();
+      this.viewStats.drawn(performance.now() - t0, { newer: this.samples.newer, size: this.size(), renderScale });
     }
     this.ui?.update(this.stats);
   }
 
-  requestFrame() {
+  // A frame drawn with fewer pixels is drawn again whole once the camera has rested rest_ms.
+  sharpenAtRest() {
+    clearTimeout(this.sharpenTimer);
+    this.sharpenTimer = setTimeout(() => {
+      if (cameraKey(this.camera) !== this.drawnCameraKey) return; // still moving: its own frames follow
+      this.dirty = true;
+      this.requestFrame();
+    }, this.constants.motion_resolution.rest_ms);
+  }
+
+  // full: this frame at full resolution even if the camera moved (window.srssis.renderFrame: what
+  // tests and the bench read back is the whole image)
+  requestFrame({ full = false } = {}) {
+    if (full) this.fullNext = true;
     if (this.pending) return this.pending;
     this.pending = new Promise((resolve) => requestAnimationFrame(() => {
       this.pending = null;

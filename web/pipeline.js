@@ -114,14 +114,17 @@ class Pipeline {
   }
 
   // One frame on the canvas from the two latest samples: the forward pass, then present.
-  drawFinal({ camera, view = 'final', alpha = 1, reference = null }) {
+  // renderScale < 1: the forward pass draws that share of the pixels per axis, and the present pass
+  // stretches it over the canvas (resolution while moving, web/motion-resolution.js).
+  drawFinal({ camera, view = 'final', alpha = 1, reference = null, renderScale = 1 }) {
     const [output, present, viewGain] = VIEWS[view] || VIEWS.final;
     const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
     this.srPass.setAlpha(alpha);
     this.setSamples(); // the store may have been cleared
-    const colour = this.srPass.render(this.renderer, camera, output);
+    const target = this.srPass.targetAt(renderScale);
+    const colour = this.srPass.render(this.renderer, camera, output, target);
     const background = output === OUTPUT.colour ? this.background : [0, 0, 0];
-    this.presentPass.render(this.renderer, colour, { viewMode: present, background, reference, gain });
+    this.presentPass.render(this.renderer, colour, { viewMode: present, background, reference, gain, exact: target === this.srPass.target });
     this.framesDrawn += 1;
   }
 

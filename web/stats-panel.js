@@ -22,7 +22,8 @@ export function statsText(s) {
   const age = s.sampleAgeMs == null ? '–' : `${(s.sampleAgeMs / 1000).toFixed(1)} s`;
   const latency = s.latencyMs == null ? '–' : `${Math.round(s.latencyMs)} ms`;
   const what = s.pixel ? 'pixel frame' : 'sample';
-  return `${s.width}×${s.height} ${what}  frame ${s.frameMs.toFixed(1)} ms  ${what} age ${age}  ${s.sampleRate.toFixed(1)} samples/s  ` +
+  const scale = s.renderScale < 1 ? `  moving at ${Math.round(100 * s.renderScale)} % resolution` : '';
+  return `${s.width}×${s.height} ${what}  frame ${s.frameMs.toFixed(1)} ms${scale}  ${what} age ${age}  ${s.sampleRate.toFixed(1)} samples/s  ` +
     `spp ${s.spp}  render ${Math.round(s.renderMs)} ms  denoise ${s.denoiseMs.toFixed(1)} ms  history ${Math.round(s.historySpp)} spp  ` +
     `${Math.round(s.kbps)} kbit/s  latency ${latency}  frames ${s.framesReceived}/${s.framesMatched}/${s.framesDropped} ` +
     `(received/matched/dropped)  ${s.connection}`;

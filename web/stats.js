@@ -10,7 +10,7 @@ export class ViewStats {
     // denoiseMs: the server's denoising of the sample shown; historySpp: the mean paths per pixel
     // behind its irradiance (its own spp, plus an accumulated history's)
     // pixel: a pixel-streaming session's (width, height, sampleAgeMs are its frames')
-    this.values = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, denoiseMs: 0, historySpp: 0, width: 0, height: 0, sampleRate: 0, latencyMs: null, pixel: false };
+    this.values = { frameMs: 0, sampleAgeMs: null, samplesReceived: 0, spp: 0, renderMs: 0, denoiseMs: 0, historySpp: 0, width: 0, height: 0, sampleRate: 0, latencyMs: null, pixel: false, renderScale: 1 };
     this.sampleInterval = undefined; // ms between live samples, smoothed
     this.lastPoseSeqShown = undefined;
   }
@@ -24,6 +24,7 @@ export class ViewStats {
   drawn(ms, view = null) {
     this.values.frameMs = ms;
     if (!view) return;
+    this.values.renderScale = view.renderScale ?? 1; // below 1: drawn with fewer pixels while moving
     this.values.sampleAgeMs = view.newer ? performance.now() - view.newer.arrival : null;
     [this.values.width, this.values.height] = view.size;
   }

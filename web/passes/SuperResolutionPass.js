@@ -190,12 +190,32 @@ export class SuperResolutionPass {
     if (this.target && this.target.width === width && this.target.height === height && this.target.samples === msaaSamples) return;
     this.target?.dispose();
     this.readTarget?.dispose();
-    // Half floats: MSAA needs a renderable multisample format; 11 bits of mantissa are far below
-    // one display step after tone mapping.
-    this.target = new THREE.WebGLRenderTarget(width, height, {
-      type: THREE.HalfFloatType, samples: msaaSamples, depthBuffer: true, minFilter: THREE.NearestFilter, magFilter: THREE.NearestFilter,
-    });
+    this.target = this.forwardTarget(width, height, msaaSamples);
     this.readTarget = floatTarget(width, height, { depthBuffer: true });
+    this.scaled?.dispose();
+    this.scaled = null; // the target of the last lower render scale (resolution while moving)
+  }
+
+  // Half floats: MSAA needs a renderable multisample format; 11 bits of mantissa are far below one
+  // display step after tone mapping. Linear: a smaller frame is stretched over the canvas.
+  forwardTarget(width, height, samples) {
+    return new THREE.WebGLRenderTarget(width, height, {
+      type: THREE.HalfFloatType, samples, depthBuffer: true, minFilter: THREE.LinearFilter, magFilter: THREE.LinearFilter,
+    });
+  }
+
+  // The target for a frame at `scale` of the display's pixels per axis (web/motion-resolution.js):
+  // the display-sized one at 1, else one of its own size (kept while the scale stays), so that its
+  // clear and MSAA resolve cost what its pixels do.
+  targetAt(scale) {
+    const { width, height, samples } = this.target;
+    const w = Math.max(1, Math.round(width * scale)), h = Math.max(1, Math.round(height * scale));
+    if (w >= width && h >= height) return this.target;
+    if (this.scaled?.width !== w || this.scaled?.height !== h) {
+      this.scaled?.dispose();
+      this.scaled = this.forwardTarget(w, h, samples);
+    }
+    return this.scaled;
   }
 
   render(renderer, camera, outputMode = OUTPUT.colour, target = this.target) {
@@ -221,5 +241,6 @@ export class SuperResolutionPass {
     this.geometries.forEach((g) => g.dispose());
     this.target?.dispose();
     this.readTarget?.dispose();
+    this.scaled?.dispose();
   }
 }
