@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from srssis.stream import codec
+from srssis.stream import codec, layout
+from stream_bounds import assert_decoded_close
 from srssis.bench.client import floats, read_pixels
 from srssis.camera import Camera
 from srssis.scene.gltf import load_gltf
@@ -112,19 +113,12 @@ def test_decoded_irradiance_equals_what_the_server_sent(page, server):
     got = page.evaluate("() => ({b: window.srssis.readSampleBuffers('newer'), seq: window.srssis.app.lastFrameMessage.seq, id: window.srssis.app.live.session, token: window.srssis.app.live.token})")
     irr, meta = floats(got["b"]["irradiance"], got["b"]["width"], got["b"]["height"]), got["b"]["meta"]
     with _get(f"{server}/api/session/{got['id']}/frames/{got['seq']}", got["token"]) as r:
-        sent = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB")).astype(float)
+        picture = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB"))
+    assert meta["layout"] == layout.stream_layout() == layout.PLANAR
+    sent = layout.from_video(picture, meta["width"], meta["height"], meta["layout"]).astype(float)
     mapping = codec.Mapping(imax=meta["imax"], a=meta["a"], b=meta["b"])
     received = codec.encode_continuous(np.flipud(irr[..., :3]), mapping)  # back to bytes, rows down
-    assert received.shape == sent.shape
-    # Per pixel, noisy irradiance does not survive 4:2:0 and quantization to 2 levels (measured:
-    # luma 99th percentile 4-8 levels here, 4-5 even through PyAV's own codec round trip); what must
-    # hold is that luma is kept and that there is no colour cast, which a wrong matrix or range
-    # (BT.601 against BT.709: (200, 100, 50) read as (209, 107, 46)) would leave on warm light.
-    luma = lambda a: a @ np.array([0.2126, 0.7152, 0.0722])
-    luma_err = np.abs(luma(received) - luma(sent))
-    assert np.median(luma_err) <= 1.0 and np.percentile(luma_err, 90) <= 6.0, np.percentile(luma_err, [50, 90])
-    bias = (received - sent).mean(axis=(0, 1))
-    assert np.abs(bias).max() <= 1.5, bias
+    assert_decoded_close(received, sent)
 
 
 def test_a_still_camera_converges_then_the_stream_goes_quiet(page, server):

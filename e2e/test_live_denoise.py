@@ -10,7 +10,8 @@ import numpy as np
 from PIL import Image
 
 from srssis.bench.client import floats
-from srssis.stream import codec
+from srssis.stream import codec, layout
+from stream_bounds import assert_decoded_close
 
 W, H, SCALE = 192, 144, 4  # as e2e/test_live.py: 48x36 samples
 SPP = 16  # max_spp: each view converges in two frames (4 spp, then 12 more)
@@ -50,9 +51,11 @@ def _wait_frame(page, predicate, timeout=90, what="a frame"):
 
 
 def _sent(server, got) -> np.ndarray:
-    """The frame the page shows last, as it went into the server's video encoder."""
+    """The frame the page shows last, as it went into the server's video encoder, as an RGB image."""
     with _get(f"{server}/api/session/{got['id']}/frames/{got['message']['seq']}", got["token"]) as r:
-        return np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB")).astype(float)
+        picture = np.asarray(Image.open(io.BytesIO(r.read())).convert("RGB"))
+    meta = got["message"]["meta"]
+    return layout.from_video(picture, meta["width"], meta["height"], meta["layout"]).astype(float)
 
 
 def _roughness(sent: np.ndarray, meta: dict) -> float:
@@ -71,12 +74,6 @@ def _received(got) -> np.ndarray:
     return codec.encode_continuous(np.flipud(irr[..., :3]), codec.Mapping(imax=meta["imax"], a=meta["a"], b=meta["b"]))
 
 
-def _luma_error(received: np.ndarray, sent: np.ndarray) -> np.ndarray:
-    assert received.shape == sent.shape
-    luma = lambda a: a @ np.array([0.2126, 0.7152, 0.0722])
-    return np.abs(luma(received) - luma(sent))
-
-
 def test_denoised_accumulated_frames_decode_to_what_the_server_sent(page, server):
     _connect(page, server, maxspp=SPP, denoise="oidn", accumulate=1)
     _wait_frame(page, lambda m: m["converged"], what="a converged first view")
@@ -88,11 +85,7 @@ def test_denoised_accumulated_frames_decode_to_what_the_server_sent(page, server
     assert (stats["denoise"], stats["accumulate"]) == ("oidn", True)  # the session's, from its hello and frames
     assert stats["denoiseMs"] == meta["denoise_ms"] and stats["historySpp"] == meta["history_spp"]
     # the decoded frame is the sent (denoised) one, within the bounds test_live.py holds the default stream to
-    sent, received = _sent(server, got), _received(got)
-    luma_err = _luma_error(received, sent)
-    assert np.median(luma_err) <= 1.0 and np.percentile(luma_err, 90) <= 6.0, np.percentile(luma_err, [50, 90])
-    bias = (received - sent).mean(axis=(0, 1))
-    assert np.abs(bias).max() <= 1.5, bias
+    assert_decoded_close(_received(got), _sent(server, got))
 
     # a small move: the new view starts from the last one's history, reprojected
     moved = page.evaluate("""() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.05; window.srssis.setCamera(c);
@@ -103,10 +96,9 @@ def test_denoised_accumulated_frames_decode_to_what_the_server_sent(page, server
     assert (meta["denoise"], meta["accumulate"]) == ("oidn", True) and meta["history_spp"] > meta["spp"] == SPP, meta
     assert got["stats"]["historySpp"] == meta["history_spp"]
     sent = _sent(server, got)
-    luma_err = _luma_error(_received(got), sent)
-    # luma as at rest; the mean blue error after a move is ~1.5 levels, in every mode (~1.0 at rest):
-    # an H.264 inter frame's, not the denoiser's (measured here with denoise on and off)
-    assert np.median(luma_err) <= 1.0 and np.percentile(luma_err, 90) <= 6.0, np.percentile(luma_err, [50, 90])
+    # as at rest, but the mean error after a move was ~1.5 levels in blue in every mode (~1.0 at
+    # rest) with rgb frames: an H.264 inter frame's, not the denoiser's (measured with denoise on and off)
+    assert_decoded_close(_received(got), sent, bias_levels=2.0)
     denoised = _roughness(sent, meta)
 
     # the GUI's toggles (app.setOptions): one options message; the moved view is rendered again, raw

@@ -20,7 +20,7 @@ def test_cornell_x2_against_a_converged_reference(page, server):
     sampler = Sampler(view.path)
     quality.open_view(page, server, view)
     case = quality.magnified_case(page, sampler, view, 2, 1024, quality.SAMPLE_SEED, "h264")
-    rows, _, noise, _ = quality.judge(view, [case], 1024, 1024)
+    rows, _, noise, _ = quality.judge(view, [case], 1024, 2048)  # 2048 per seed where 1024 stands < 6 dB above
     by = {r["method"]: r for r in rows}
     ours, centre, bilinear = (by[m]["psnr"] for m in (quality.SRSSIS, quality.NO_MSAA, quality.BILINEAR))
     print(f"cornell x2: SRSSIS {ours:.2f} dB (MSAA), {centre:.2f} dB (centre), bilinear {bilinear:.2f} dB, "

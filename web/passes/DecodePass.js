@@ -8,7 +8,7 @@ export class DecodePass extends FullscreenPass {
   static fragmentShader = 'decode.frag.glsl';
 
   constructor(shaders, slots = 2) {
-    super(shaders, { encoded: { value: null }, mapA: { value: 1 }, mapB: { value: 1 }, contentSize: { value: new THREE.Vector2(1, 1) } });
+    super(shaders, { encoded: { value: null }, mapA: { value: 1 }, mapB: { value: 1 }, contentSize: { value: new THREE.Vector2(1, 1) }, planar: { value: false } });
     this.targets = Array.from({ length: slots }, () => floatTarget(1, 1));
   }
 
@@ -23,6 +23,7 @@ export class DecodePass extends FullscreenPass {
     u.mapA.value = meta.a;
     u.mapB.value = meta.b;
     u.contentSize.value.set(meta.width, meta.height);
+    u.planar.value = meta.layout === 'planar'; // a live frame's (srssis.stream.layout); a PNG still is rgb
     this.draw(renderer, this.targets[slot]);
     renderer.setRenderTarget(null);
     return this.targets[slot].texture;

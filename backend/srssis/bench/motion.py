@@ -39,7 +39,7 @@ from srssis.bench.client import sample_message
 from srssis.bench.metrics import psnr, psnr_from_mse
 from srssis.bench.quality import View, adequate_reference, sample_frame, show_samples, view_buffers
 from srssis.bench.rows import MotionRow
-from srssis.bench.video import transmit
+from srssis.bench.video import transmit, transmit_irradiance
 from srssis.camera import Camera
 from srssis.predict import PosePredictor
 from srssis.render import denoise
@@ -183,7 +183,7 @@ def srssis_streams(sampler: Sampler, view: View, poses: list[Camera], scale: flo
                             seed=seed + k, denoise=denoiser)
             history = History.of(samples[-1]) if accumulate and samples else None
             samples.append(renderer.sample(job, history=history))
-        sent = transmit([encode_sample(s)[0] for s in samples], fps=rate, codec=codec_name)
+        sent = transmit_irradiance([encode_sample(s)[0] for s in samples], fps=rate, codec=codec_name)
         streams[method] = (samples, [sample_message(s, view.scene, encoded=f) for s, f in zip(samples, sent.frames)])
     return streams
 

@@ -38,7 +38,7 @@ from srssis.bench import upscale
 from srssis.bench.client import open_client, read_buffer, read_pixels, sample_message
 from srssis.bench.rows import (ACCUMULATED, DENOISED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME, SRSSIS,  # noqa: F401
                                QualityRow)  # ACCUMULATED and the live natives: srssis.bench.live's
-from srssis.bench.video import transmit
+from srssis.bench.video import transmit, transmit_irradiance
 
 SAMPLE_SEED = 11  # far from the references' seeds: a sample never repeats a reference's paths
 CEILING_MARGIN_DB = 6.0  # a reference's ceiling stands this far above the best figure it judges
@@ -122,7 +122,7 @@ def streamed_sample(sample: Sample, scene: str, codec_name: str) -> tuple[dict, 
     """The sample as the client receives it over the video stream: its message (with the decoded
     bytes in place of the encoder's input), the decoded bytes, the mapping, the frame's size."""
     encoded, mapping = encode_sample(sample)
-    sent = transmit([encoded], codec=codec_name)
+    sent = transmit_irradiance([encoded], codec=codec_name)
     return sample_message(sample, scene, encoded=sent.frames[0]), sent.frames[0], mapping, sent.bytes_per_frame[0]
 
 

@@ -38,8 +38,9 @@ NOTES = [
     "Every method of a view is given the same sample: camera, seed, spp and pixel count; every image is shown with the "
     "same tone mapping (exposure × ACES (Narkowicz) then sRGB) and judged against the same reference.",
     "srssis and its variants are the client's own shader in headless Chromium (SwiftShader WebGL2); samples reach it "
-    "through the live session's H.264 encoder (CRF 4, capped at 1.5 Mbit/s, the frame sent as a keyframe, as a resting "
-    "view is) and libavcodec's decoder. The radiance baselines go through the same codec.",
+    "through the live session's H.264 encoder (as grey tiles per channel at CRF 20, srssis.stream.layout; capped at "
+    "1.5 Mbit/s, the frame sent as a keyframe, as a resting view is) and libavcodec's decoder. The radiance baselines go "
+    "through the same codec (as colour, CRF 4).",
     "srssis (direct estimate): irradiance from a Mitsuba integrator whose first bounce is a white Lambertian "
     "(srssis.render.direct) instead of eq. 4's ratio (L − Le) / albedo; bilinear irradiance: the NumPy twin at pixel centres, "
     "no edge-stopping.",

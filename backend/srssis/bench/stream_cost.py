@@ -34,7 +34,7 @@ from srssis.render.sampler import Sample, Sampler
 from srssis.bench.rows import (IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, NATIVE_STREAM,
                                SERVER_ACCUMULATE, SERVER_DENOISE, SERVER_NATIVE, SERVER_NATIVE_DENOISE, SERVER_PROBE_DENOISE,
                                SERVER_PROBE_SAMPLE, SERVER_SAMPLE, BandwidthRow, ServerRow)
-from srssis.bench.video import transmit
+from srssis.bench.video import transmit, transmit_irradiance
 
 
 UNCAPPED_BPS = 1_000_000_000  # constant quality alone: a session's cap would clip the streams it compares
@@ -44,20 +44,23 @@ PROBE_RENDERS = 3
 NATIVE_DENOISED_FRAMES = 5  # native frames OIDN is timed on
 
 
-def _stream(images: list[np.ndarray], fps: float, codec: str) -> float:
+def _stream(images: list[np.ndarray], fps: float, codec: str, irradiance: bool) -> float:
     """Bytes per second of these frames encoded as one stream at fps, at the live encoder's constant
-    quality without its bitrate cap."""
-    return transmit(images, fps, codec, decode=False, bitrate=UNCAPPED_BPS).bytes_per_s
+    quality without its bitrate cap (irradiance: in the stream's layout and at its CRF)."""
+    send = transmit_irradiance if irradiance else transmit
+    return send(images, fps, codec, decode=False, bitrate=UNCAPPED_BPS).bytes_per_s
 
 
-def _capped(images: list[np.ndarray], fps: float, codec: str) -> float:
+def _capped(images: list[np.ndarray], fps: float, codec: str, irradiance: bool) -> float:
     """The same at the live sessions' bitrate cap (the encoder's default)."""
-    return transmit(images, fps, codec, decode=False).bytes_per_s
+    send = transmit_irradiance if irradiance else transmit
+    return send(images, fps, codec, decode=False).bytes_per_s
 
 
 def _bandwidth(method: str, scale: float, interp: bool, images, fps: float, codec: str, spp: int,
                native_bps: float | None = None) -> BandwidthRow:
-    bps, capped = _stream(images, fps, codec), _capped(images, fps, codec)
+    irradiance = method != NATIVE_STREAM
+    bps, capped = _stream(images, fps, codec, irradiance), _capped(images, fps, codec, irradiance)
     return BandwidthRow(method=method, scale=scale, interpolation=interp, bytes_per_s=bps,
                         ratio_to_native=1.0 if native_bps is None else bps / native_bps, spp=spp,
                         capped_bytes_per_s=capped, clipped=bool(capped < CLIPPED_BELOW * bps))

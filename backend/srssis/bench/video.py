@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import av
 import numpy as np
 
+from srssis.stream import layout
 from srssis.stream.encoder import YUV_MATRIX, FrameEncoder, with_code
 
 
@@ -24,11 +25,11 @@ class Transmitted:
 
 
 def transmit(images: list[np.ndarray], fps: float = 30.0, codec: str = "h264", decode: bool = True,
-             bitrate: int | None = None) -> Transmitted:
+             bitrate: int | None = None, crf: int | None = None) -> Transmitted:
     """Encode the 8-bit RGB images as one stream at fps (a keyframe first, then as the live encoder
-    decides; capped at `bitrate`, by default the live sessions' cap) and, unless decode is False,
-    decode them again."""
-    encoder = FrameEncoder(codec, bitrate=bitrate, frame_rate=fps)
+    decides; capped at `bitrate`, by default the live sessions' cap; x264 at `crf`, by default the
+    encoder's) and, unless decode is False, decode them again."""
+    encoder = FrameEncoder(codec, bitrate=bitrate, frame_rate=fps, crf=crf)
     decoder = av.CodecContext.create(codec, "r") if decode else None
     frames, sizes = [], []
     for k, image in enumerate(images):
@@ -41,3 +42,14 @@ def transmit(images: list[np.ndarray], fps: float = 30.0, codec: str = "h264", d
             rgb = decoded[-1].reformat(format="rgb24", src_colorspace=YUV_MATRIX[codec]).to_ndarray()
             frames.append(rgb[: image.shape[0], : image.shape[1]].copy())
     return Transmitted(frames, sizes, fps)
+
+
+def transmit_irradiance(images: list[np.ndarray], fps: float = 30.0, codec: str = "h264", decode: bool = True,
+                        bitrate: int | None = None) -> Transmitted:
+    """8-bit RGB irradiance images as a live session streams them (srssis.stream.layout: its layout
+    and CRF), and, decoded, back as RGB images of their own size (what the client un-tiles)."""
+    kind = layout.stream_layout()
+    sent = transmit([layout.to_video(i, kind) for i in images], fps, codec, decode, bitrate, crf=layout.stream_crf())
+    if decode:
+        sent.frames = [layout.from_video(f, i.shape[1], i.shape[0], kind) for f, i in zip(sent.frames, images)]
+    return sent

@@ -93,11 +93,13 @@ class EncodedPacket:
 class FrameEncoder:
     """One encoder per stream and frame size; H.264 Baseline (what every browser decodes) or VP8."""
 
-    def __init__(self, codec: str = "h264", bitrate: int | None = None, keyframe_interval: int | None = None, frame_rate: float = 30.0):
+    def __init__(self, codec: str = "h264", bitrate: int | None = None, keyframe_interval: int | None = None, frame_rate: float = 30.0,
+                 crf: int | None = None):
         if codec not in _LIBS:
             raise ValueError(f"unknown codec {codec!r} (have: {', '.join(_LIBS)})")
         self.codec_name = codec
         self.bitrate = int(bitrate or _cfg()["bitrate_bps"])
+        self.crf = CRF if crf is None else int(crf)  # H.264 only (srssis.stream.layout.stream_crf for irradiance)
         self.keyframe_interval = int(keyframe_interval or _cfg()["keyframe_interval"])
         # Rate control spends bitrate / frame_rate per frame: pts alone (90 kHz) would mean 90 000 fps.
         self.frame_rate = fractions.Fraction(frame_rate).limit_denominator(1000)
@@ -117,7 +119,7 @@ class FrameEncoder:
             # stream (and every resize) at a coarse quantizer, smearing irradiance by tens of levels.
             kbit = max(self.bitrate // 1000, 100)
             ctx.options = {"tune": "zerolatency", "preset": "veryfast", "level": "31",
-                           "x264-params": f"keyint=infinite:scenecut=0:crf={CRF}:vbv-maxrate={kbit}:vbv-bufsize={kbit}"
+                           "x264-params": f"keyint=infinite:scenecut=0:crf={self.crf}:vbv-maxrate={kbit}:vbv-bufsize={kbit}"
 }
         else:
             ctx.bit_rate = self.bitrate

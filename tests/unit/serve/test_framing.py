@@ -10,7 +10,7 @@ import pytest
 from srssis.camera import Camera
 from srssis.serve.protocol import PoseMessage
 from srssis.serve.session.framing import FRAMERS, SENT_IMAGES_KEPT, IrradianceFramer, RadianceFramer, VideoOut
-from srssis.stream import codec
+from srssis.stream import codec, layout
 from srssis.stream.display import to_display
 from srssis.stream.encoder import read_code
 
@@ -25,7 +25,9 @@ def test_the_modes_are_the_framers():
 
 def test_the_irradiance_framer_maps_irradiance_with_the_frames_own_imax(make_sample):
     sample = make_sample()
-    image, meta = IrradianceFramer().frame(sample, "cornell")
+    picture, meta = IrradianceFramer().frame(sample, "cornell")
+    assert meta["layout"] == layout.stream_layout()
+    image = layout.from_video(picture, sample.width, sample.height, meta["layout"])
     assert image.dtype == np.uint8 and image.shape == (sample.height, sample.width, 3)
     mapping = codec.Mapping(imax=meta["imax"], a=meta["a"], b=meta["b"])
     assert mapping == codec.mapping_for(codec.adaptive_imax(sample.irradiance, sample.valid))  # this frame's own Imax
@@ -68,3 +70,16 @@ def test_the_frame_meta_has_the_denoise_time_the_history_and_the_sessions_option
     _, text = out.encode(make_sample(spp=8), POSE, 1.0, False, session={"accumulate": True})
     meta = json.loads(text)["meta"]
     assert (meta["denoise"], meta["denoise_ms"], meta["history_spp"], meta["accumulate"]) == ("off", 0.0, 8.0, True)
+
+
+def test_a_planar_picture_holds_each_channel_as_a_grey_tile(make_sample):
+    """Grey tiles have flat chroma, so 4:2:0 cannot move one channel's value into another's."""
+    sample = make_sample()
+    rgb, _ = IrradianceFramer().frame(sample, "cornell")
+    rgb = layout.from_video(rgb, sample.width, sample.height, layout.stream_layout())
+    picture = layout.to_video(rgb, layout.PLANAR)
+    assert picture.shape == (sample.height, 3 * sample.width, 3)
+    assert (picture == picture[..., :1]).all()  # R = G = B: grey
+    assert np.array_equal(picture[:, sample.width : 2 * sample.width, 0], rgb[..., 1])
+    assert np.array_equal(layout.from_video(picture, sample.width, sample.height, layout.PLANAR), rgb)
+    assert np.array_equal(layout.from_video(rgb, sample.width, sample.height, layout.RGB), rgb)

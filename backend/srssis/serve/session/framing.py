@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from srssis.serve import protocol
-from srssis.stream import codec
+from srssis.stream import codec, layout
 from srssis.stream.display import to_display
 from srssis.stream.encoder import VIDEO_CLOCK, FrameEncoder, with_code
 from srssis.stream.sample_io import encode_sample, sample_meta
@@ -25,12 +25,17 @@ class IrradianceFramer:
     mode = "srssis"
     streams_irradiance = True  # what a session's denoise and accumulate options act on
 
+    @property
+    def crf(self) -> int:
+        return layout.stream_crf()
+
     def sample_size(self, width: int, height: int, scale: float) -> tuple[int, int]:
         return max(1, math.ceil(width / scale)), max(1, math.ceil(height / scale))
 
     def frame(self, sample, scene: str) -> tuple[np.ndarray, dict]:
         image, mapping = encode_sample(sample)
-        return image, sample_meta(sample, mapping, scene)
+        kind = layout.stream_layout()
+        return layout.to_video(image, kind), {**sample_meta(sample, mapping, scene), "layout": kind}
 
 
 class RadianceFramer:
@@ -39,6 +44,7 @@ class RadianceFramer:
 
     mode = "pixel"
     streams_irradiance = False  # radiance as it is: nothing to denoise or accumulate
+    crf = None  # the encoder's own
 
     def sample_size(self, width: int, height: int, scale: float) -> tuple[int, int]:
         return width, height
@@ -56,7 +62,7 @@ class VideoOut:
 
     def __init__(self, framer, scene: str, codec_name: str, bitrate: int, frame_rate: float, clock=time.monotonic):
         self.framer, self.scene, self.clock = framer, scene, clock
-        self.encoder = FrameEncoder(codec_name, bitrate=bitrate, frame_rate=frame_rate)
+        self.encoder = FrameEncoder(codec_name, bitrate=bitrate, frame_rate=frame_rate, crf=framer.crf)
         self.started = clock()
         self.seq = 0  # the number the next frame carries
         self.sent_images: dict[int, np.ndarray] = {}
