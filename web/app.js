@@ -34,8 +34,7 @@ export class App {
       onOpen: () => { this.lastPose = null; this.syncLiveOptions(); this.sendPose(); this.loop(); }, onError: (e) => this.setStatus(`live: ${e.message}`),
       onEvent: (name, detail) => this.onSessionEvent(name, detail) });
     this.viewStats = new ViewStats();
-    this.motion = new MotionResolution(this.renderer.getContext(), constants.motion_resolution);
-    this.motion.setFps(this.options.motionFps);
+    this.motion = new MotionResolution(this.renderer.getContext(), constants.motion_resolution, this.options.motionFps);
     Object.assign(this, { pixelFrame: null, reference: null, lastPose: null, lastFrameMessage: undefined, looping: false, dirty: false, drawnCameraKey: null, pending: null, ui: null, fullNext: false, sharpenTimer: null });
     this.resize();
     const size = new THREE.Box3().setFromObject(this.scene).getSize(new THREE.Vector3()).length();

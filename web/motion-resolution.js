@@ -20,11 +20,12 @@ export function nextScale(frameMs, frameScale, targetMs, { minScale, step }) {
 const MAX_TIMED = 4; // frames in flight with a fence at most
 
 export class MotionResolution {
-  // gl: the renderer's WebGL2 context; settings: constants.json motion_resolution
-  constructor(gl, settings) {
+  // gl: the renderer's WebGL2 context; settings: constants.json motion_resolution; fps: the rate to
+  // hold while moving (the page's motionfps), 0: always full resolution
+  constructor(gl, settings, fps = settings.fps) {
     this.gl = gl;
     this.settings = settings;
-    this.fps = settings.fps; // 0: always full resolution
+    this.fps = fps;
     this.scale = 1; // for the next moving frame
     this.inFlight = []; // {sync, t, scale} per frame submitted, oldest first, until the GPU is done
     this.lastEnd = 0;

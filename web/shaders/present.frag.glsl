@@ -13,7 +13,6 @@ uniform int viewMode;  // 0 tone-mapped, 1 sRGB only (albedo), 2 as is (filter c
 uniform float errorGain;
 uniform bool exact; // colour has the canvas's size; false: a smaller frame (resolution while moving), stretched
 
-
 in vec2 vUv;
 out vec4 outColor;
 

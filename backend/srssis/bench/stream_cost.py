@@ -44,23 +44,22 @@ PROBE_RENDERS = 3
 NATIVE_DENOISED_FRAMES = 5  # native frames OIDN is timed on
 
 
-def _stream(images: list[np.ndarray], fps: float, codec: str, irradiance: bool) -> float:
-    """Bytes per second of these frames encoded as one stream at fps, at the live encoder's constant
-    quality without its bitrate cap (irradiance: in the stream's layout and at its CRF)."""
-    send = transmit_irradiance if irradiance else transmit
+def _stream(send, images: list[np.ndarray], fps: float, codec: str) -> float:
+    """Bytes per second of these frames sent as one stream at fps (`send`: bench.video's transmit,
+    or transmit_irradiance in the stream's layout and at its CRF), at the live encoder's constant
+    quality without its bitrate cap."""
     return send(images, fps, codec, decode=False, bitrate=UNCAPPED_BPS).bytes_per_s
 
 
-def _capped(images: list[np.ndarray], fps: float, codec: str, irradiance: bool) -> float:
+def _capped(send, images: list[np.ndarray], fps: float, codec: str) -> float:
     """The same at the live sessions' bitrate cap (the encoder's default)."""
-    send = transmit_irradiance if irradiance else transmit
     return send(images, fps, codec, decode=False).bytes_per_s
 
 
 def _bandwidth(method: str, scale: float, interp: bool, images, fps: float, codec: str, spp: int,
                native_bps: float | None = None) -> BandwidthRow:
-    irradiance = method != NATIVE_STREAM
-    bps, capped = _stream(images, fps, codec, irradiance), _capped(images, fps, codec, irradiance)
+    send = transmit if method == NATIVE_STREAM else transmit_irradiance
+    bps, capped = _stream(send, images, fps, codec), _capped(send, images, fps, codec)
     return BandwidthRow(method=method, scale=scale, interpolation=interp, bytes_per_s=bps,
                         ratio_to_native=1.0 if native_bps is None else bps / native_bps, spp=spp,
                         capped_bytes_per_s=capped, clipped=bool(capped < CLIPPED_BELOW * bps))

@@ -34,20 +34,22 @@ def stream_crf() -> int:
     return int(settings()["irradiance_crf"][stream_layout()])
 
 
+def _planar(layout: str) -> bool:
+    if layout not in (PLANAR, RGB):
+        raise ValueError(f"unknown layout {layout!r}")
+    return layout == PLANAR
+
+
 def to_video(rgb: np.ndarray, layout: str) -> np.ndarray:
     """The 8-bit picture that goes into the video encoder for an 8-bit RGB irradiance image."""
-    if layout == RGB:
+    if not _planar(layout):
         return rgb
-    if layout != PLANAR:
-        raise ValueError(f"unknown layout {layout!r}")
     return np.concatenate([np.repeat(rgb[..., c : c + 1], 3, axis=-1) for c in range(3)], axis=1)
 
 
 def from_video(picture: np.ndarray, width: int, height: int, layout: str) -> np.ndarray:
     """The RGB irradiance image (height × width × 3, 8-bit) back from a decoded picture whose
     top-left holds it (NumPy twin of decode.frag.glsl's fetch): a planar tile's green channel."""
-    if layout == RGB:
+    if not _planar(layout):
         return picture[:height, :width].copy()
-    if layout != PLANAR:
-        raise ValueError(f"unknown layout {layout!r}")
     return np.stack([picture[:height, c * width : (c + 1) * width, 1] for c in range(3)], axis=-1)
