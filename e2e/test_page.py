@@ -101,7 +101,9 @@ def test_an_unknown_scene_lists_the_known_ones_as_links(page, server, tmp_path):
     assert all(h.startswith("/?") and "ui=0" in h for _, h in links[:4]), links  # the other settings kept
     assert "no scene" in page.locator("#fatal").inner_text() and "doesnotexist" in page.locator("#status").inner_text()
     _screenshot(page, tmp_path, "unknown-scene")
-    page.locator("#fatal a", has_text="cornell").click()
+    with page.expect_navigation():  # the link loads a new page: wait for it, not the old one's globals
+        page.locator("#fatal a", has_text="cornell").click()
+    page.wait_for_function("() => window.srssis !== undefined")
     page.evaluate("() => window.srssis.ready")
     assert page.evaluate("() => window.srssis.options.scene") == "cornell"
 
