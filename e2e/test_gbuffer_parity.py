@@ -41,3 +41,26 @@ def test_client_gbuffer_matches_mitsuba(page, server, scene, pose, size):
     angle = np.degrees(np.arccos(cos))
     assert (rel[ours] < 0.01).mean() >= 0.99, np.percentile(rel[ours], 99)
     assert (angle[ours] < 2.0).mean() >= 0.99, np.percentile(angle[ours], 99)
+
+
+def test_a_jittered_sample_gbuffer_matches_mitsuba(page, server):
+    """Jittered samples at rest: the client rasterizes a jittered sample through its camera's view
+    offset, so its texels are the server's shifted rays; the unjittered G-buffer is further off
+    than the client is from the server by far (the test would see a jitter left out)."""
+    w, h = 96, 72
+    data = load_gltf(registry.builtin_path("room"))
+    sampler = Sampler(data)
+    camera = data.poses["corner"].with_aspect(w / h)
+    sample = sampler.render(camera.with_jitter((0.375, -0.25)), w, h, spp=1, seed=0)
+    plain = sampler.render(camera, w, h, spp=1, seed=0)
+    open_client(page, server, scene="room", width=2 * w, height=2 * h)
+    page.evaluate("(m) => window.srssis.loadSample(m)", sample_message(sample, "room"))
+    _, gbuf, meta = read_sample_buffers(page, "newer")
+    assert meta["camera"]["jitter"] == [0.375, -0.25]
+    depth, normal = np.flipud(sample.depth), np.flipud(sample.normal)
+    ours = _non_silhouette(depth, normal) & _non_silhouette(np.flipud(plain.depth), np.flipud(plain.normal))
+    assert ours.mean() > 0.5
+    assert ((gbuf[..., 3] > 0) == (depth > 0)).mean() > 0.99
+    client = np.abs(gbuf[..., 3] - depth)[ours].mean()
+    unjittered = np.abs(np.flipud(plain.depth) - depth)[ours].mean()
+    assert client < 0.1 * unjittered, (client, unjittered)

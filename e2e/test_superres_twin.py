@@ -44,7 +44,7 @@ def inputs():
 def loaded(browser, server, inputs):
     older, newer, present = inputs
     page = browser.new_page()
-    open_client(page, server, scene=SCENE, width=W, height=H, msaa=0, scale=SCALE)
+    open_client(page, server, scene=SCENE, width=W, height=H, msaa=0, scale=SCALE, history=0)  # the paper's filter alone (e2e/test_history.py: with it)
     page.evaluate("(c) => window.srssis.setCamera(c)", present.model_dump())
     for s in (older, newer):
         page.evaluate("(m) => window.srssis.loadSample(m)", sample_message(s, SCENE))

@@ -1,7 +1,9 @@
 // The shared camera state (shared/camera.schema.json) <-> THREE.PerspectiveCamera.
 import * as THREE from 'three';
 
-export function applyCameraState(camera, state) {
+// width, height: the image the camera renders (a sample's size), needed only by a jittered state
+// (shared/camera.schema.json "jitter": the projection offset by sub-texel steps, x right, y up).
+export function applyCameraState(camera, state, width, height) {
   camera.matrixAutoUpdate = false;
   camera.matrixWorld.fromArray(state.matrixWorld);
   camera.matrix.copy(camera.matrixWorld); // cameras used here have no parent
@@ -11,7 +13,9 @@ export function applyCameraState(camera, state) {
   camera.aspect = state.aspect;
   camera.near = state.near;
   camera.far = state.far;
-  camera.updateProjectionMatrix();
+  const [jx, jy] = state.jitter || [0, 0];
+  if (jx || jy) camera.setViewOffset(width, height, jx, -jy, width, height); // updates the projection
+  else camera.clearViewOffset();
   return camera;
 }
 
@@ -26,13 +30,13 @@ export function cameraState(camera) {
   };
 }
 
-export function cameraFromState(state) {
-  return applyCameraState(new THREE.PerspectiveCamera(), state);
+export function cameraFromState(state, width, height) {
+  return applyCameraState(new THREE.PerspectiveCamera(), state, width, height);
 }
 
 // World points -> WebGL window coordinates (origin bottom-left, pixel centres at +0.5), z in [0, 1].
 export function projectToWindow(state, points, width, height) {
-  const camera = cameraFromState(state);
+  const camera = cameraFromState(state, width, height);
   const v = new THREE.Vector3();
   return points.map(([x, y, z]) => {
     v.set(x, y, z).project(camera);
@@ -43,7 +47,7 @@ export function projectToWindow(state, points, width, height) {
 // A view camera on a canvas of width x height: the state's pose and lens, the canvas's aspect,
 // its matrices recomposed from position/quaternion/scale from now on (controls may move it).
 export function setViewCamera(camera, state, width, height) {
-  applyCameraState(camera, state);
+  applyCameraState(camera, { ...state, jitter: null }); // a view is never jittered
   camera.aspect = width / height;
   camera.updateProjectionMatrix();
   camera.matrixAutoUpdate = true;

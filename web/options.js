@@ -38,6 +38,7 @@ function spec(constants, protocol, defaultScene) {
     ui: ['ui', 'flag', true],
     outer: ['outer', 'flag', constants.superres.outer],
     interp: ['interpolate', 'flag', constants.superres.interpolate],
+    history: ['history', 'flag', constants.history.enabled], // the display-resolution irradiance history (HistoryPass)
   };
 }
 

@@ -3,7 +3,9 @@
 //   a sample in:   encoded 8-bit texture --DecodePass--> float irradiance (one target per slot)
 //                  the scene from the sample's camera --SampleGBufferPass--> normal + view depth
 //                  both --SamplePackPass--> one RGBA32UI texel, in the slot's layer of one array
-//   a frame out:   the scene --SuperResolutionPass (MSAA)--> colour --PresentPass--> canvas
+//   the history:   the first frame after a sample came, the scene --HistoryPass--> the display-resolution
+//                  irradiance history (the newest sample's texels splatted where they land)
+//   a frame out:   the scene --SuperResolutionPass (MSAA, history mixed in)--> colour --PresentPass--> canvas
 //   live video:    CodeReadPass reads each frame's sequence code; PixelStreamPass shows a pixel frame
 // A new pass: list its GLSL in `static shaders` (a full-screen one extends FullscreenPass and names
 // its `static fragmentShader`), add its class to PASSES and build it in Pipeline's constructor.
@@ -16,9 +18,10 @@ import { SampleGBufferPass } from './passes/SampleGBufferPass.js';
 import { SamplePackPass } from './passes/SamplePackPass.js';
 import { OUTPUT, SuperResolutionPass } from './passes/SuperResolutionPass.js';
 import { PresentPass, VIEW } from './passes/PresentPass.js';
+import { HistoryPass } from './passes/HistoryPass.js';
 import { CodeReadPass, PixelStreamPass } from './passes/StreamPasses.js';
 
-export const PASSES = [DecodePass, SampleGBufferPass, SamplePackPass, SuperResolutionPass, PresentPass, CodeReadPass, PixelStreamPass];
+export const PASSES = [DecodePass, SampleGBufferPass, SamplePackPass, HistoryPass, SuperResolutionPass, PresentPass, CodeReadPass, PixelStreamPass];
 export const SHADERS = [...new Set(PASSES.flatMap((pass) => pass.shaders))]; // for loadShaders
 const MSAA_SAMPLES = 4; // the forward pass's, when MSAA is on
 
@@ -61,7 +64,10 @@ class Pipeline {
     this.decodePass = new DecodePass(shaders);
     this.gbufferPass = new SampleGBufferPass(shaders);
     this.packPass = new SamplePackPass(shaders);
-    this.srPass = new SuperResolutionPass(this.scene, shaders);
+    this.historyPass = new HistoryPass(shaders, constants.history);
+    this.srPass = new SuperResolutionPass(this.scene, shaders, this.historyPass.uniforms);
+    this.historyPass.attach(this.srPass.view);
+    this.historyPass.setSize(1, 1, renderer);
     this.presentPass = new PresentPass(shaders, constants.display);
     this.codePass = new CodeReadPass(shaders, constants.stream);
     this.pixelPass = new PixelStreamPass(shaders);
@@ -82,14 +88,17 @@ class Pipeline {
   setSize(width, height, msaa) {
     this.renderer.setSize(width, height, false);
     this.srPass.setSize(width, height, msaa ? MSAA_SAMPLES : 0);
+    this.historyPass.setSize(width, height, this.renderer);
   }
 
-  // Any of the filter constants, `scale` (the magnification), `alpha` (interpolation) and `prepass`
-  // (true: the SR pass after a depth pre-pass, only the front-most fragments shaded).
+  // Any of the filter constants, `scale` (the magnification), `alpha` (interpolation), `prepass`
+  // (true: the SR pass after a depth pre-pass, only the front-most fragments shaded) and `history`
+  // (the display-resolution irradiance history, HistoryPass; off: the paper's two samples alone).
   setOptions(options) {
     this.srPass.setParams(options);
     if ('scale' in options) this.srPass.setMagnification(options.scale);
     if ('alpha' in options) this.srPass.setAlpha(options.alpha);
+    if ('history' in options) this.historyPass.setEnabled(!!options.history);
   }
 
   // A sample message ({meta, encoded, mean_irradiance}) becomes the newer sample.
@@ -111,6 +120,14 @@ class Pipeline {
 
   setSamples() {
     this.srPass.setSamples(this.samples.older, this.samples.newer, this.packPass.texture);
+    if (!this.samples.newer && this.historyPass.integrated) this.historyPass.reset(); // the store was cleared
+  }
+
+  // The history takes in the newest sample once, seen from the first camera that draws it.
+  updateHistory(camera) {
+    const newer = this.samples.newer;
+    if (!this.historyPass.enabled || !newer || newer === this.historyPass.integrated) return;
+    this.historyPass.update(this.renderer, camera, newer, this.packPass.texture, this.srPass.uniforms.magnification.value);
   }
 
   // One frame on the canvas from the two latest samples: the forward pass, then present.
@@ -121,6 +138,7 @@ class Pipeline {
     const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
     this.srPass.setAlpha(alpha);
     this.setSamples(); // the store may have been cleared
+    this.updateHistory(camera);
     const target = this.srPass.targetAt(renderScale);
     const colour = this.srPass.render(this.renderer, camera, output, target);
     const background = output === OUTPUT.colour ? this.background : [0, 0, 0];
@@ -160,7 +178,13 @@ class Pipeline {
     return { width, height, meta: frame.meta, irradiance: read(this.decodePass.targets[frame.slot]), gbuffer: read(this.gbufferPass.targets[frame.slot]) };
   }
 
+  // The history's packed texels (HistoryPass.read) in base64, rows bottom-up, and whether it is on.
+  readHistory() {
+    const { width, height, data } = this.historyPass.read(this.renderer);
+    return { width, height, on: this.historyPass.uniforms.historyOn.value, data: toBase64(data) };
+  }
+
   dispose() {
-    [this.decodePass, this.gbufferPass, this.packPass, this.srPass, this.presentPass, this.codePass, this.pixelPass].forEach((p) => p.dispose());
+    [this.decodePass, this.gbufferPass, this.packPass, this.historyPass, this.srPass, this.presentPass, this.codePass, this.pixelPass].forEach((p) => p.dispose());
   }
 }

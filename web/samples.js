@@ -37,7 +37,7 @@ export class SampleStore {
   // An encoded sample already in a texture (a PNG, or a live video frame with the image at its top-left).
   pushTexture(renderer, scene, texture, meta) {
     const slot = this.frames.length ? 1 - this.frames[this.frames.length - 1].slot : 0;
-    const camera = cameraFromState(meta.camera);
+    const camera = cameraFromState(meta.camera, meta.width, meta.height);
     const irradiance = this.decodePass.render(renderer, slot, texture, meta);
     const gbuffer = this.gbufferPass.render(renderer, slot, scene, camera, meta.width, meta.height);
     const now = performance.now();

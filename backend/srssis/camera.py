@@ -7,7 +7,7 @@ import math
 from typing import Annotated
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_serializer, model_validator
 
 from srssis import conventions
 
@@ -20,6 +20,8 @@ def _bounds(name: str) -> dict:
 
 
 _FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+_JITTER = _PROPS["jitter"]
+_JitterFloat = Annotated[float, Field(allow_inf_nan=False, ge=_JITTER["items"]["minimum"], le=_JITTER["items"]["maximum"])]
 
 
 class Camera(BaseModel):
@@ -32,6 +34,7 @@ class Camera(BaseModel):
     aspect: Annotated[float, Field(allow_inf_nan=False, **_bounds("aspect"))]
     near: Annotated[float, Field(allow_inf_nan=False, **_bounds("near"))]
     far: Annotated[float, Field(allow_inf_nan=False, **_bounds("far"))]
+    jitter: Annotated[list[_JitterFloat], Field(min_length=2, max_length=2)] = [0.0, 0.0]
 
     @model_validator(mode="after")
     def _check_consistent(self) -> "Camera":
@@ -44,6 +47,14 @@ class Camera(BaseModel):
         if not np.allclose(r.T @ r, np.eye(3), atol=1e-4) or np.linalg.det(r) < 0:
             raise ValueError("matrixWorld's rotation must be orthonormal and right-handed (no scale or shear)")
         return self
+
+    @model_serializer(mode="wrap")
+    def _without_zero_jitter(self, handler):
+        """An unjittered camera's JSON is what it was before jitter existed (the references' cache keys)."""
+        data = handler(self)
+        if not self.jittered:
+            data.pop("jitter", None)
+        return data
 
     @property
     def matrix(self) -> np.ndarray:
@@ -61,6 +72,14 @@ class Camera(BaseModel):
 
     def with_aspect(self, aspect: float) -> "Camera":
         return self.model_copy(update={"aspect": float(aspect)})
+
+    def with_jitter(self, jitter) -> "Camera":
+        """This camera with its sample grid offset by `jitter` texels (x right, y up)."""
+        return Camera(**{**self.model_dump(), "jitter": [float(jitter[0]), float(jitter[1])]})
+
+    @property
+    def jittered(self) -> bool:
+        return self.jitter[0] != 0.0 or self.jitter[1] != 0.0
 
     @classmethod
     def look_at(cls, eye, target, up=(0.0, 1.0, 0.0), fov=60.0, aspect=1.0, near=0.05, far=100.0, roll_deg=0.0) -> "Camera":
@@ -86,12 +105,13 @@ def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0), roll_deg: float = 0.0) -> np
     return m
 
 
-def projection_matrix(cam: Camera) -> np.ndarray:
-    """Three.js PerspectiveCamera.projectionMatrix (zoom 1, no view offset), row-major."""
+def projection_matrix(cam: Camera, width: int | None = None, height: int | None = None) -> np.ndarray:
+    """Three.js PerspectiveCamera.projectionMatrix (zoom 1), row-major; a jittered camera's is offset
+    by its jitter (setViewOffset), which needs the image's size in pixels."""
     top = cam.near * math.tan(math.radians(cam.fov) / 2)
     right = top * cam.aspect
     n, f = cam.near, cam.far
-    return np.array(
+    m = np.array(
         [
             [n / right, 0, 0, 0],
             [0, n / top, 0, 0],
@@ -99,6 +119,11 @@ def projection_matrix(cam: Camera) -> np.ndarray:
             [0, 0, -1, 0],
         ]
     )
+    if cam.jittered:
+        if width is None or height is None:
+            raise ValueError("a jittered camera's projection needs the image size")
+        m[0, 2], m[1, 2] = 2 * cam.jitter[0] / width, 2 * cam.jitter[1] / height
+    return m
 
 
 def project(cam: Camera, points, width: int, height: int) -> np.ndarray:
@@ -108,7 +133,7 @@ def project(cam: Camera, points, width: int, height: int) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     view = np.linalg.inv(cam.matrix)
     h = np.concatenate([p, np.ones(p.shape[:-1] + (1,))], axis=-1)
-    clip = h @ (projection_matrix(cam) @ view).T
+    clip = h @ (projection_matrix(cam, width, height) @ view).T
     ndc = clip[..., :3] / clip[..., 3:4]
     return np.stack([(ndc[..., 0] + 1) * width / 2, (ndc[..., 1] + 1) * height / 2, (ndc[..., 2] + 1) / 2], axis=-1)
 

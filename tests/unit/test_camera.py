@@ -128,7 +128,8 @@ def test_json_round_trip_and_schema_agree():
     assert Camera.model_validate_json(cam.model_dump_json()) == cam
     schema = conventions.camera_schema()
     ours = Camera.model_json_schema()
-    assert set(schema["required"]) == set(ours["required"]) == set(schema["properties"])
+    assert set(schema["required"]) == set(ours["required"]) == set(schema["properties"]) - {"jitter"}
+    assert ours["properties"]["jitter"]["default"] == schema["properties"]["jitter"]["default"]
     for name in ("fov", "aspect", "near", "far"):
         for key in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
             assert schema["properties"][name].get(key) == ours["properties"][name].get(key), (name, key)

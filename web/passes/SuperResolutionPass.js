@@ -69,9 +69,10 @@ function ringOffsets(distancePx, magnification, out) {
 export class SuperResolutionPass {
   static shaders = ['superres.vert.glsl', 'superres.frag.glsl', 'depth.frag.glsl'];
 
-  constructor(scene, shaders) {
+  // historyUniforms: HistoryPass's, shared by every material (history.glsl)
+  constructor(scene, shaders, historyUniforms = {}) {
     [this.vertexShader, this.fragmentShader, this.depthShader] = SuperResolutionPass.shaders.map((n) => shaderSource(shaders, n, SuperResolutionPass));
-    this.uniforms = sampleUniforms();
+    this.uniforms = { ...sampleUniforms(), ...historyUniforms };
     this.prepass = false;
     this.materials = new Map(); // glTF material -> its ShaderMaterial
     this.depthMaterials = new Map(); // side -> the pre-pass's material

@@ -7,7 +7,8 @@
 // leaving loops (the samples, the taps), which a SIMD rasterizer such as SwiftShader does for a
 // whole quad at once; a branch's masked-off side it runs anyway. Per tap: one fetch, a few
 // multiplies for eq. 7, one exp2 for eq. 8; per pixel and sample one acos.
-// NumPy twin: backend/srssis/twin/superres.py (filter_sample, blend_samples), twin/footprint.py.
+// NumPy twin: backend/srssis/twin/superres.py (filter_sample, blend_samples), twin/footprint.py,
+// twin/history.py (the display-resolution history, blended in last).
 precision highp float;
 precision highp int;
 precision highp sampler2D;
@@ -16,6 +17,7 @@ precision highp usampler2DArray;
 #include "common.glsl"
 #include "footprint.glsl"
 #include "packing.glsl"
+#include "history.glsl"
 
 in vec3 vWorldPosition;
 in vec3 vWorldNormal;
@@ -52,6 +54,7 @@ uniform bool conditional;    // skip work that changes no pixel
 uniform float ringBoundMargin;
 uniform float alpha;
 uniform float noWeightEpsilon;
+uniform float historyFilterWeight; // what the filter's estimate counts for beside the history (history.glsl)
 
 // 0 colour, 1 world position, 2 normal, 3 albedo, 4 emissive, 5 irradiance, 6 filter class,
 // 7 (uv, material index, 1), 8 (dFdx(uv), dFdy(uv)): what the albedo's footprint taps start from
@@ -180,6 +183,12 @@ void main() {
     if (conditional && c != FILTER_NONE && a >= 1.0) break;
   }
   vec3 irr = c1 != FILTER_NONE ? (c0 != FILTER_NONE ? mix(i0, i1, a) : i1) : (c0 != FILTER_NONE ? i0 : meanIrradiance);
+  // the history's mean where it knows the point, the filter's estimate filling in what it lacks of
+  // one exact hit, where a sample saw the point (twin: srssis.twin.history.blend)
+  vec3 hI;
+  float hw = historyLookup(vWorldPosition, n, hI);
+  float own = c1 != FILTER_NONE || c0 != FILTER_NONE ? historyFilterWeight * max(1.0 - hw, 0.0) : 0.0;
+  if (hw > 0.0) irr = (hI * hw + irr * own) / (hw + own);
 
   // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not
   vec3 colour = emissive + albedo * irr;

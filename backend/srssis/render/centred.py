@@ -49,15 +49,27 @@ def spp_per_launch(pixels: int, spp: int, max_rays: int | None = None) -> int:
     return max(1, min(spp, (MAX_RAYS if max_rays is None else max_rays) // max(1, pixels)))
 
 
-def _centre_rays(sensor, width: int, height: int, per_texel: int):
+def film_offset(view: Shape):
+    """Where in its texel a sample's rays start (film pixels, y down): CENTRE, moved by the
+    camera's jitter (texels, y up). Opaque: a jitter is data, not a literal that compiles a kernel."""
+    mi = mitsuba()
+    import drjit as dr
+
+    jx, jy = view.camera.jitter
+    return dr.opaque(mi.Float, CENTRE[0] + jx), dr.opaque(mi.Float, CENTRE[1] - jy)
+
+
+def _centre_rays(sensor, view: Shape, per_texel: int):
     """width × height × per_texel rays, texel-major (the per_texel rays of texel i are i·n .. i·n + n − 1),
     each through its texel's centre (film row 0 at the top), and their weights."""
     mi = mitsuba()
     import drjit as dr
 
+    width, height = view.render_width, view.render_height
     index = dr.arange(mi.UInt32, width * height * per_texel) // dr.opaque(mi.UInt32, per_texel)  # one kernel for any count
     w = dr.opaque(mi.UInt32, width)
-    film = mi.Point2f((mi.Float(index % w) + CENTRE[0]) / width, (mi.Float(index // w) + CENTRE[1]) / height)
+    ox, oy = film_offset(view)
+    film = mi.Point2f((mi.Float(index % w) + ox) / width, (mi.Float(index // w) + oy) / height)
     return sensor.sample_ray_differential(0.0, 0.5, film, mi.Point2f(0.5, 0.5))
 
 
@@ -81,7 +93,7 @@ def first_hit(scene, sensor, view: Shape, emission_integrator, albedo_integrator
 
     KERNELS.use((owner, "centred/first-hit", view.key()))
     width, height = view.render_width, view.render_height
-    ray, weight = _centre_rays(sensor, width, height, 1)
+    ray, weight = _centre_rays(sensor, view, 1)
     sampler = _independent(0, width * height)  # max_depth 1 draws nothing that reaches its result
     emission, _, _ = emission_integrator.sample(scene, sampler, ray)
     _, _, aovs = albedo_integrator.sample(scene, sampler, ray)
@@ -107,7 +119,7 @@ def radiance(scene, sensor, view: Shape, integrator, spp: int, seed: int, owner=
     done = 0
     for k in range((spp + per_launch - 1) // per_launch):
         n = min(per_launch, spp - done)
-        ray, weight = _centre_rays(sensor, width, height, n)
+        ray, weight = _centre_rays(sensor, view, n)
         sampler = _independent(chunk_seed(seed, k), width * height * n)
         value, _, _ = integrator.sample(scene, sampler, ray)
         value = mi.Color3f(value) * weight
@@ -125,4 +137,4 @@ def render_pass(scene, sensor, view: Shape, spp: int, seed: int, radiance_integr
     return buffers
 
 
-__all__ = ["CENTRE", "MAX_RAYS", "VERSION", "chunk_seed", "first_hit", "radiance", "render_pass", "spp_per_launch"]
+__all__ = ["CENTRE", "MAX_RAYS", "VERSION", "chunk_seed", "film_offset", "first_hit", "radiance", "render_pass", "spp_per_launch"]

@@ -316,7 +316,8 @@ class Sampler:
         width, height = view.render_width, view.render_height
         index = dr.arange(mi.UInt32, width * height)
         # the centred paths' own ray (a hair off the exact centre, which slips through triangle edges)
-        film = mi.Point2f((mi.Float(index % width) + centred.CENTRE[0]) / width, (mi.Float(index // width) + centred.CENTRE[1]) / height)
+        ox, oy = centred.film_offset(view)
+        film = mi.Point2f((mi.Float(index % width) + ox) / width, (mi.Float(index // width) + oy) / height)
         ray, _ = sensor.sample_ray(0.0, 0.5, film, mi.Point2f(0.5, 0.5))
         si = self._mi_scene.ray_intersect(ray)
         dims = (height, width, 3)
@@ -327,6 +328,8 @@ class Sampler:
         return normal, position, view.crop(np.array(si.is_valid()).reshape(height, width))
 
     def _pass(self, view: Shape, spp: int, seed: int, max_depth: int) -> dict:
+        if view.camera.jittered and not (self.texel_centre and not self.variant.startswith("scalar")):
+            raise ValueError("a jittered sample needs texel-centred rays (irradiance.texel_centre) and a vectorised variant")
         if self.texel_centre and not self.variant.startswith("scalar"):  # scalar: no vectorised rays
             return centred.render_pass(self._mi_scene, self._sensor(view), view, spp, seed, self._integrator("radiance", max_depth),
                                        self._integrators["emission"], self._integrators["albedo"], owner=id(self),

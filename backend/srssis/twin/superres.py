@@ -121,13 +121,13 @@ def _window_gaussian(t: np.ndarray, sigma: float) -> np.ndarray:
     return np.maximum(np.exp(-t * t / (2 * sigma * sigma)) - np.exp(-2.25 / (2 * sigma * sigma)), 0.0)
 
 
-def _reproject(cam: Camera, size, position):
+def into_sample(cam: Camera, size, position):
     """Texel coordinates u (N, 2), view depth d_p (N,), unit vector toward the camera (N, 3), and
     whether each point lies inside the sample's frustum."""
     w, h = size
     view = np.linalg.inv(cam.matrix)
     ph = np.concatenate([position, np.ones((len(position), 1))], axis=1)
-    clip = ph @ (projection_matrix(cam) @ view).T
+    clip = ph @ (projection_matrix(cam, w, h) @ view).T
     inside = clip[:, 3] > 1e-6
     ndc = clip[:, :3] / np.where(inside, clip[:, 3], 1.0)[:, None]
     inside &= (np.abs(ndc[:, 0]) <= 1) & (np.abs(ndc[:, 1]) <= 1)
@@ -206,7 +206,7 @@ def filter_sample(view: ViewBuffers, sample: SampleFrame, scale: float, params: 
     mask = view.covered.ravel() if where is None else view.covered.ravel() & np.asarray(where).ravel()
     pos = view.position.reshape(-1, 3)[mask].astype(np.float64)
     n_p = view.normal.reshape(-1, 3)[mask].astype(np.float64)
-    u, d_p, toward, inside = _reproject(sample.camera, sample.size, pos)
+    u, d_p, toward, inside = into_sample(sample.camera, sample.size, pos)
     cos_view = np.clip((n_p * toward).sum(-1), -1.0, 1.0)
     base = np.floor(u).astype(np.int64)
     ctx = (n_p, d_p, depth_scale(cos_view, params), inside)
@@ -270,7 +270,7 @@ def bilinear_irradiance(view: ViewBuffers, sample: SampleFrame, background=(0.0,
     H, W = view.covered.shape
     mask = view.covered.ravel()
     pos = view.position.reshape(-1, 3)[mask].astype(np.float64)
-    u, _, _, inside = _reproject(sample.camera, sample.size, pos)
+    u, _, _, inside = into_sample(sample.camera, sample.size, pos)
     w_img, h_img = sample.size
     f = u - 0.5
     base = np.floor(f).astype(np.int64)
@@ -299,7 +299,7 @@ def seen_by_sample(view: ViewBuffers, sample: SampleFrame, tolerance: float = 0.
     neither out of frame nor occluded there."""
     H, W = view.covered.shape
     mask = view.covered.ravel()
-    u, d_p, _, inside = _reproject(sample.camera, sample.size, view.position.reshape(-1, 3)[mask].astype(np.float64))
+    u, d_p, _, inside = into_sample(sample.camera, sample.size, view.position.reshape(-1, 3)[mask].astype(np.float64))
     w_img, h_img = sample.size
     base = np.floor(u).astype(np.int64)
     match = np.zeros(len(u), bool)

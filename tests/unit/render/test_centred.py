@@ -11,7 +11,7 @@ import pytest
 
 from scene_fixtures import interior, quad
 from srssis.bench.references import FORMAT, ReferenceSpec, reference_radiance, reference_sample
-from srssis.camera import Camera
+from srssis.camera import Camera, project
 from srssis.render import centred
 from srssis.render.sampler import Sampler, pass_seed, pass_spp_for
 from srssis.render.variant import select_variant
@@ -222,3 +222,27 @@ def test_a_reference_is_jittered_whatever_the_samplers_default(scene_path, camer
     np.testing.assert_array_equal(sample.radiance, sampler.render_progressive(camera, W, H, 16, seed=5).radiance)
     assert not np.array_equal(sample.albedo, jittered.albedo)
     assert len(list((tmp_path / "references").glob("*.npy"))) == 2
+
+
+@pytest.mark.parametrize("offset", [(0.25, -0.375), (-0.5, 0.5)])
+def test_a_jittered_sample_traces_its_texel_centres_under_its_projection(sampler, camera, offset):
+    """Jittered samples at rest: every G-buffer point of a jittered sample projects, through its
+    jittered camera (the client's setViewOffset), to its own texel's centre (but for CENTRE's
+    nudge); through the unjittered camera, to that centre moved by the jitter."""
+    sample = sampler.render(camera.with_jitter(offset), W, H, 4, seed=3)
+    assert sample.camera.jitter == list(offset)
+    hit = sample.hit
+    rows, cols = np.nonzero(hit)
+    centres = np.stack([cols + 0.5, H - 1 - rows + 0.5], -1)
+    nudge = np.array([centred.CENTRE[0] - 0.5, 0.5 - centred.CENTRE[1]])
+    at = project(sample.camera, sample.position[hit], W, H)[:, :2]
+    np.testing.assert_allclose(at, centres + nudge, atol=2e-3)
+    plain = project(sample.camera.with_jitter((0, 0)), sample.position[hit], W, H)[:, :2]
+    np.testing.assert_allclose(plain, centres + nudge + np.array(offset), atol=2e-3)
+    unjittered = sampler.render(camera, W, H, 4, seed=3)
+    assert np.abs(unjittered.position[hit & unjittered.hit] - sample.position[hit & unjittered.hit]).max() > 1e-3
+
+
+def test_a_jittered_sample_needs_centred_rays(scene_path, camera):
+    with pytest.raises(ValueError, match="texel-centred"):
+        Sampler(scene_path, texel_centre=False).render(camera.with_jitter((0.25, 0)), 8, 8, 1)

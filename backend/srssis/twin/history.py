@@ -1,0 +1,126 @@
+"""NumPy twin of the client's display-resolution irradiance history (web/passes/HistoryPass.js,
+web/shaders/history.glsl, history_update.frag.glsl, and its use in superres.frag.glsl).
+
+Beyond the paper: each sample's irradiance is known at its texels' centres only. When a new sample
+arrives, every display pixel looks up the newest sample's texel its point falls in (`direct_hits`):
+that texel's irradiance, weighted by how close the texel's centre ray lands to the pixel's point
+((1 − d / radius)², d in display pixels, 0 from one pixel away), kept where depth and normal agree. The history adds it to
+what it had for the same point (`lookup`: the point projected into the camera the history was
+written at, the nearest texel, kept where depth and normal agree), a weighted mean whose weight is
+capped at `max_weight`. Every frame then mixes the history with the joint bilateral estimate
+(`blend`), which fills in what the history lacks of one exact hit (nothing where no sample saw the
+point).
+
+At rest with jittered samples (the texel grid moved by a k × k Halton sequence of display-pixel
+steps), every pixel gets one exact hit per cycle: after k² samples the image holds full-resolution
+irradiance, shadow edges included. In motion, a point seen by an earlier sample keeps its light
+when the newest cannot see it.
+
+Images are row 0 at the bottom, as WebGL holds them (srssis.twin.superres's conventions).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from srssis import conventions
+from srssis.camera import Camera
+from srssis.twin.superres import SampleFrame, ViewBuffers, into_sample
+
+
+def settings() -> dict:
+    return {k: v for k, v in conventions.constants()["history"].items() if not k.startswith("_")}
+
+
+@dataclass
+class HistoryFrame:
+    """The history as the client holds it: written at a display camera, per pixel (bottom-up)."""
+
+    camera: Camera
+    depth: np.ndarray  # (H, W) view depth in `camera`, 0 = empty
+    normal: np.ndarray  # (H, W, 3)
+    irradiance: np.ndarray  # (H, W, 3)
+    weight: np.ndarray  # (H, W)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.depth.shape[1], self.depth.shape[0]
+
+
+def _agrees(depth, normal, expected_depth, point_normal, s: dict) -> np.ndarray:
+    return ((depth > 0) & (np.abs(depth - expected_depth) <= s["depth_tolerance"] * expected_depth)
+            & ((normal * point_normal).sum(-1) >= s["normal_cos"]))
+
+
+def lookup(history: HistoryFrame | None, position: np.ndarray, normal: np.ndarray, s: dict | None = None):
+    """The history at points (N, 3) with normals (N, 3): (irradiance (N, 3), weight (N,)), weight 0
+    where the nearest history texel is off screen, empty, or another surface."""
+    s = s or settings()
+    n = len(position)
+    if history is None:
+        return np.zeros((n, 3)), np.zeros(n)
+    w, h = history.size
+    xy, depth, _, inside = into_sample(history.camera, (w, h), position)
+    t = np.floor(xy).astype(np.int64)
+    inside &= (t[:, 0] >= 0) & (t[:, 0] < w) & (t[:, 1] >= 0) & (t[:, 1] < h)
+    tx, ty = np.clip(t[:, 0], 0, w - 1), np.clip(t[:, 1], 0, h - 1)
+    ok = inside & _agrees(history.depth[ty, tx], history.normal[ty, tx], depth, normal, s) & (history.weight[ty, tx] > 0)
+    return np.where(ok[:, None], history.irradiance[ty, tx], 0.0), np.where(ok, history.weight[ty, tx], 0.0)
+
+
+def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, magnification: float, s: dict | None = None):
+    """The newest sample's texel under each point: (irradiance (N, 3), weight (N,)), the weight
+    (1 − d / radius)² (0 beyond) of the point's distance d from the texel's centre, in display
+    pixels (texels × magnification), 0 off the sample or where depth or normal disagree."""
+    s = s or settings()
+    w, h = sample.size
+    u, d_p, _, inside = into_sample(sample.camera, sample.size, position)
+    t = np.floor(u).astype(np.int64)
+    inside &= (t[:, 0] >= 0) & (t[:, 0] < w) & (t[:, 1] >= 0) & (t[:, 1] < h)
+    tx, ty = np.clip(t[:, 0], 0, w - 1), np.clip(t[:, 1], 0, h - 1)
+    texel = sample.gbuffer[ty, tx]
+    ok = inside & _agrees(texel[:, 3], texel[:, :3], d_p, normal, s)
+    d = np.linalg.norm((u - (t + 0.5)) * magnification, axis=1)
+    weight = (1.0 - np.minimum(d / s["radius_px"], 1.0)) ** 2
+    return np.where(ok[:, None], sample.irradiance[ty, tx], 0.0), np.where(ok, weight, 0.0)
+
+
+def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, sample: SampleFrame, magnification: float,
+           s: dict | None = None) -> HistoryFrame:
+    """The history after `sample` came, written at the display camera `camera` over the display
+    pixels `view` covers (its pixel-centre points and normals)."""
+    s = s or settings()
+    h, w = view.covered.shape
+    mask = view.covered.ravel()
+    pos = view.position.reshape(-1, 3)[mask].astype(np.float64)
+    nrm = view.normal.reshape(-1, 3)[mask].astype(np.float64)
+    prior, prior_w = lookup(history, pos, nrm, s)
+    prior_w = np.minimum(prior_w, s["max_weight"])
+    hit, hit_w = direct_hits(sample, pos, nrm, magnification, s)
+    total = prior_w + hit_w
+    mean = (prior * prior_w[:, None] + hit * hit_w[:, None]) / np.maximum(total, 1e-12)[:, None]
+    depth = into_sample(camera, (w, h), pos)[1]
+    out = HistoryFrame(camera, np.zeros((h, w)), np.zeros((h, w, 3)), np.zeros((h, w, 3)), np.zeros((h, w)))
+    out.depth.reshape(-1)[mask] = depth
+    out.normal.reshape(-1, 3)[mask] = nrm
+    out.irradiance.reshape(-1, 3)[mask] = np.where(total[:, None] > 0, mean, 0.0)
+    out.weight.reshape(-1)[mask] = total
+    return out
+
+
+def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarray, supported: np.ndarray,
+          s: dict | None = None) -> np.ndarray:
+    """A frame's irradiance (H, W, 3): the history's mean where it has weight w, mixed with the
+    joint bilateral estimate `irradiance`, which fills in what the history lacks of one exact hit:
+    it counts for filter_weight · max(1 − w, 0) where `supported` (a sample saw the point), and
+    not at all elsewhere. At rest after a jitter cycle (w ≈ 1 everywhere) the history alone shows."""
+    s = s or settings()
+    pos = view.position.reshape(-1, 3).astype(np.float64)
+    nrm = view.normal.reshape(-1, 3).astype(np.float64)
+    hist, hist_w = lookup(history, pos, nrm, s)
+    own = np.where(supported.ravel(), s["filter_weight"] * np.maximum(1.0 - hist_w, 0.0), 0.0)
+    flat = irradiance.reshape(-1, 3)
+    mixed = np.where((hist_w > 0)[:, None], (hist * hist_w[:, None] + flat * own[:, None]) / np.maximum(hist_w + own, 1e-12)[:, None], flat)
+    return mixed.reshape(irradiance.shape)

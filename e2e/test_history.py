@@ -1,0 +1,149 @@
+"""The display-resolution irradiance history (web/passes/HistoryPass.js) against its NumPy twin
+(srssis.twin.history), and what it is for: jittered samples at rest converge to the
+full-resolution irradiance of the display pixels' own points."""
+
+import base64
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from srssis.bench.client import open_client, read_buffer, read_sample_buffers, sample_message
+from srssis.camera import Camera
+from srssis.render import jitter
+from srssis.render.sampler import Sampler
+from srssis.scene import registry
+from srssis.scene.gltf import load_gltf
+from srssis.twin import history as twin
+from srssis.twin.superres import NONE, Params, SampleFrame, ViewBuffers, blend_samples, filter_sample, oct_decode
+
+W, H, SCALE = 128, 96, 2
+SCENE = "room"
+
+
+def _moved(cam: Camera, dx, yaw_deg) -> Camera:
+    m = cam.matrix.copy()
+    c, s = np.cos(np.radians(yaw_deg)), np.sin(np.radians(yaw_deg))
+    m[:3, :3] = m[:3, :3] @ np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    m[:3, 3] += m[:3, 0] * dx
+    return cam.model_copy(update={"matrixWorld": m.T.ravel().tolist()})
+
+
+def _view(page) -> ViewBuffers:
+    position, normal = (read_buffer(page, n) for n in ("position", "normal"))
+    zeros = np.zeros_like(position[..., :3])
+    return ViewBuffers(position[..., :3], normal[..., :3], zeros, zeros, position[..., 3] > 0.5)
+
+
+def _frame(page, which) -> SampleFrame:
+    irr, gbuf, meta = read_sample_buffers(page, which)
+    return SampleFrame(camera=Camera(**meta["camera"]), irradiance=irr[..., :3].astype(np.float64), gbuffer=gbuf,
+                       mean_irradiance=np.asarray(meta.get("mean_irradiance", [0, 0, 0])))
+
+
+def _client_history(page) -> twin.HistoryFrame:
+    r = page.evaluate("() => window.srssis.readHistory()")
+    assert r["on"]
+    words = np.frombuffer(base64.b64decode(r["data"]), np.uint32).reshape(r["height"], r["width"], 4)
+    depth = words[..., 0].view(np.float32).astype(np.float64)
+    unorm = np.stack([words[..., 1] & 0xFFFF, words[..., 1] >> 16], -1) / 65535.0
+    normal = oct_decode(unorm * 2 - 1)
+    half = lambda w: np.stack([(w & 0xFFFF).astype(np.uint16).view(np.float16), (w >> 16).astype(np.uint16).view(np.float16)], -1).astype(np.float64)  # noqa: E731
+    rg, bw = half(words[..., 2]), half(words[..., 3])
+    return twin.HistoryFrame(None, depth, normal, np.concatenate([rg, bw[..., :1]], -1), bw[..., 1])
+
+
+def _draw_at(page, camera: Camera, message: dict) -> ViewBuffers:
+    page.evaluate("(c) => window.srssis.setCamera(c)", camera.model_dump())
+    page.evaluate("(m) => window.srssis.loadSample(m)", message)
+    page.evaluate("() => window.srssis.renderFrame()")
+    return _view(page)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_gltf(registry.builtin_path(SCENE))
+
+
+def test_history_update_and_blend_match_the_twin(page, server, scene):
+    """Two real samples from two cameras, each taken in at its own display camera; then the
+    history's texels and the frame's irradiance against the twin's, from the client's own inputs."""
+    start = scene.poses["default"].with_aspect(W / H)
+    sampler = Sampler(scene)
+    older = sampler.render(_moved(start, -0.2, 3).with_aspect(W / H), W // SCALE, H // SCALE, spp=16, seed=1)
+    newer = sampler.render(start.with_jitter((0.25, -0.25)), W // SCALE, H // SCALE, spp=16, seed=2)
+    first, second = _moved(start, -0.1, 2), start  # the second: where the jittered sample lands exactly
+    open_client(page, server, scene=SCENE, width=W, height=H, msaa=0, scale=SCALE)
+    view_a = _draw_at(page, first, sample_message(older, SCENE))
+    frame_a = _frame(page, "newer")
+    view_b = _draw_at(page, second, sample_message(newer, SCENE))
+    frame_b = _frame(page, "newer")
+    s = twin.settings()
+    h1 = twin.update(None, view_a, first, frame_a, SCALE, s)
+    h2 = twin.update(h1, view_b, second, frame_b, SCALE, s)
+    ours = _client_history(page)
+    covered = view_b.covered
+    assert covered.mean() > 0.95
+    np.testing.assert_allclose(ours.depth[covered], h2.depth[covered], rtol=1e-4)
+    weight_close = np.abs(ours.weight - h2.weight) <= 0.02 + 0.01 * h2.weight
+    assert weight_close[covered].mean() > 0.995, np.abs(ours.weight - h2.weight)[covered].max()
+    kept = covered & (h2.weight > 0.01) & weight_close
+    assert (h2.weight[covered] > 0.9).mean() > 0.2  # the jittered sample lands on a quarter of the pixels
+    assert ((h1.weight > 0.5) & covered).mean() > 0.0  # and the first sample's hits were carried over
+    rel = np.abs(ours.irradiance - h2.irradiance).max(-1) / np.maximum(h2.irradiance.max(-1), 1e-3)
+    assert (rel[kept] < 5e-3).mean() > 0.995, np.percentile(rel[kept], 99.9)
+
+    # the frame: the filter's estimate (the paper's two samples) mixed with the history
+    params = Params.from_dict(page.evaluate("() => window.srssis.setOptions({})"))
+    _, irr, c_new = blend_samples(view_b, frame_a, frame_b, SCALE, params, alpha=1.0)
+    _, c_old = filter_sample(view_b, frame_a, SCALE, params)
+    expected = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), s)
+    shader = read_buffer(page, "irradiance")[..., :3]
+    rel = np.abs(shader - expected).max(-1) / np.maximum(expected.max(-1), 1e-3)
+    assert (rel[covered] < 1e-2).mean() > 0.995, np.percentile(rel[covered], 99.9)
+    moved = np.abs(expected - irr).max(-1) / np.maximum(irr.max(-1), 1e-3)
+    assert (moved[covered] > 0.05).mean() > 0.05  # the history changed the frame where it had hits
+
+
+def _stripes(position: np.ndarray) -> np.ndarray:
+    """A synthetic irradiance field with sharp edges everywhere: diagonal stripes in world space,
+    a few display pixels wide in the default view, and a colour per channel."""
+    phase = np.sin(2 * np.pi * (position[..., 0] + 0.7 * position[..., 1] + position[..., 2]) / 0.2)
+    base = np.where(phase > 0, 1.6, 0.3)
+    return np.stack([base, 0.5 + 0.3 * base, 1.9 - base], -1).astype(np.float32)
+
+
+def _synthetic(sample):
+    """The sample with its irradiance replaced by the field at its texels' points (eq. 4 backwards)."""
+    irradiance = _stripes(sample.position.astype(np.float64))
+    radiance = sample.emission + sample.albedo * irradiance
+    return replace(sample, radiance=radiance.astype(np.float32))
+
+
+def test_jittered_samples_at_rest_converge_to_the_full_resolution_field(page, server, scene):
+    """k² jittered samples of a field with edges everywhere, at one resting camera: the history's
+    frame is that field at the display pixels' own points, where one sample (or the same k²
+    samples without the history) is the filter's blur of it."""
+    camera = scene.poses["default"].with_aspect(W / H)
+    sampler = Sampler(scene)
+    w, h = W // SCALE, H // SCALE
+    samples = [_synthetic(sampler.render(camera.with_jitter(j), w, h, spp=1, seed=0)) for j in jitter.sequence(SCALE)]
+    assert np.abs(samples[0].irradiance - _stripes(samples[0].position.astype(np.float64)))[samples[0].valid].max() < 1e-3
+
+    def error_after(messages, history: bool) -> float:
+        open_client(page, server, scene=SCENE, width=W, height=H, msaa=0, scale=SCALE, history=int(history))
+        for m in messages:
+            _draw_at(page, camera, m)
+        view = _view(page)
+        truth = _stripes(view.position.astype(np.float64))
+        shader = read_buffer(page, "irradiance")[..., :3]
+        return float(np.abs(shader - truth).mean(-1)[view.covered].mean())
+
+    messages = [sample_message(s, SCENE) for s in samples]
+    one = error_after(messages[:1], history=True)
+    without = error_after(messages, history=False)
+    converged = error_after(messages, history=True)
+    print(f"mean |error|: one sample {one:.4f}, {len(messages)} without history {without:.4f}, with history {converged:.4f}")
+    assert converged < 0.25 * without
+    assert converged < 0.25 * one
+    assert converged < 0.04
