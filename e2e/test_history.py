@@ -79,17 +79,17 @@ def test_history_update_and_blend_match_the_twin(page, server, scene):
     view_b = _draw_at(page, second, sample_message(newer, SCENE))
     frame_b = _frame(page, "newer")
     s = twin.settings()
-    h1 = twin.update(None, view_a, first, frame_a, SCALE, s)
-    h2 = twin.update(h1, view_b, second, frame_b, SCALE, s)
+    h1 = twin.update(None, view_a, first, frame_a, SCALE, older.spp, s)
+    h2 = twin.update(h1, view_b, second, frame_b, SCALE, newer.spp, s)
     ours = _client_history(page)
     covered = view_b.covered
     assert covered.mean() > 0.95
     np.testing.assert_allclose(ours.depth[covered], h2.depth[covered], rtol=1e-4)
-    weight_close = np.abs(ours.weight - h2.weight) <= 0.02 + 0.01 * h2.weight
+    weight_close = np.abs(ours.weight - h2.weight) <= 0.02 * newer.spp + 0.01 * h2.weight
     assert weight_close[covered].mean() > 0.995, np.abs(ours.weight - h2.weight)[covered].max()
-    kept = covered & (h2.weight > 0.01) & weight_close
-    assert (h2.weight[covered] > 0.9).mean() > 0.2  # the jittered sample lands on a quarter of the pixels
-    assert ((h1.weight > 0.5) & covered).mean() > 0.0  # and the first sample's hits were carried over
+    kept = covered & (h2.weight > 0.01 * newer.spp) & weight_close
+    assert (h2.weight[covered] > 0.9 * newer.spp).mean() > 0.2  # the jittered sample lands on a quarter of the pixels
+    assert ((h1.weight > 0.5 * older.spp) & covered).mean() > 0.0  # and the first sample's hits were carried over
     rel = np.abs(ours.irradiance - h2.irradiance).max(-1) / np.maximum(h2.irradiance.max(-1), 1e-3)
     assert (rel[kept] < 5e-3).mean() > 0.995, np.percentile(rel[kept], 99.9)
 
@@ -97,7 +97,7 @@ def test_history_update_and_blend_match_the_twin(page, server, scene):
     params = Params.from_dict(page.evaluate("() => window.srssis.setOptions({})"))
     _, irr, c_new = blend_samples(view_b, frame_a, frame_b, SCALE, params, alpha=1.0)
     _, c_old = filter_sample(view_b, frame_a, SCALE, params)
-    expected = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), s)
+    expected = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), newer.spp, s)
     shader = read_buffer(page, "irradiance")[..., :3]
     rel = np.abs(shader - expected).max(-1) / np.maximum(expected.max(-1), 1e-3)
     assert (rel[covered] < 1e-2).mean() > 0.995, np.percentile(rel[covered], 99.9)
@@ -113,9 +113,9 @@ def _stripes(position: np.ndarray) -> np.ndarray:
     return np.stack([base, 0.5 + 0.3 * base, 1.9 - base], -1).astype(np.float32)
 
 
-def _synthetic(sample):
-    """The sample with its irradiance replaced by the field at its texels' points (eq. 4 backwards)."""
-    irradiance = _stripes(sample.position.astype(np.float64))
+def _synthetic(sample, gain: float = 1.0):
+    """The sample with its irradiance replaced by the field (times gain) at its texels' points (eq. 4 backwards)."""
+    irradiance = gain * _stripes(sample.position.astype(np.float64))
     radiance = sample.emission + sample.albedo * irradiance
     return replace(sample, radiance=radiance.astype(np.float32))
 
@@ -147,3 +147,26 @@ def test_jittered_samples_at_rest_converge_to_the_full_resolution_field(page, se
     assert converged < 0.25 * without
     assert converged < 0.25 * one
     assert converged < 0.04
+
+
+def test_a_refinement_replaces_the_sample_it_refines(page, server, scene):
+    """The server refines a resting view in steps, each sample holding the paths of the one before:
+    the history takes it in over what it had before that one, so it shows the refinement alone."""
+    camera = scene.poses["default"].with_aspect(W / H)
+    sample = Sampler(scene).render(camera, W // SCALE, H // SCALE, spp=1, seed=0)
+    first, refined = _synthetic(sample), replace(_synthetic(sample, 1.25), spp=4, passes=2)
+    open_client(page, server, scene=SCENE, width=W, height=H, msaa=0, scale=SCALE)
+    for s in (first, refined):
+        _draw_at(page, _moved(camera, 0.0, 0.0), sample_message(s, SCENE))
+    ours = _client_history(page)
+    view = _view(page)
+    alone = twin.update(None, view, camera, _frame(page, "newer"), SCALE, refined.spp)
+    both = twin.update(twin.update(None, view, camera, _frame(page, "older"), SCALE, first.spp), view, camera,
+                       _frame(page, "newer"), SCALE, refined.spp)
+    hits = view.covered & (alone.weight > 0.01 * refined.spp)
+    assert hits.mean() > 0.7
+    np.testing.assert_allclose(ours.weight[hits], alone.weight[hits], rtol=0.01, atol=0.01)
+    assert (both.weight[hits] > 1.2 * alone.weight[hits]).all()  # what taking both in would have held
+    truth = 1.25 * _stripes(view.position.astype(np.float64))
+    assert np.median(np.abs(ours.irradiance - alone.irradiance).max(-1)[hits]) < 0.01
+    assert np.median(np.abs(both.irradiance - truth).max(-1)[hits]) > np.median(np.abs(ours.irradiance - truth).max(-1)[hits])

@@ -71,7 +71,7 @@ class Pipeline {
     this.presentPass = new PresentPass(shaders, constants.display);
     this.codePass = new CodeReadPass(shaders, constants.stream);
     this.pixelPass = new PixelStreamPass(shaders);
-    this.samples = new SampleStore(this.decodePass, this.gbufferPass);
+    this.samples = new SampleStore(this.decodePass, this.gbufferPass, () => this.historyPass.reset());
     this.framesDrawn = 0; // frames drawn on the canvas (drawFinal, drawPixels): a resting page draws none
     this.srPass.setParams(superresDefaults(constants));
     renderer.initRenderTarget(this.packPass.target); // bound before any sample: three's float stand-in would fail every draw
@@ -120,7 +120,6 @@ class Pipeline {
 
   setSamples() {
     this.srPass.setSamples(this.samples.older, this.samples.newer, this.packPass.texture);
-    if (!this.samples.newer && this.historyPass.integrated) this.historyPass.reset(); // the store was cleared
   }
 
   // The history takes in the newest sample once, seen from the first camera that draws it.

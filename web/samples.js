@@ -19,9 +19,11 @@ export async function textureFromEncoded(encoded) {
 }
 
 export class SampleStore {
-  constructor(decodePass, gbufferPass) {
+  // onClear: called when the store is emptied (what was built from its samples goes too)
+  constructor(decodePass, gbufferPass, onClear = () => {}) {
     this.decodePass = decodePass;
     this.gbufferPass = gbufferPass;
+    this.onClear = onClear;
     this.frames = []; // [older, newer]
     this.received = 0;
   }
@@ -58,5 +60,6 @@ export class SampleStore {
 
   clear() {
     this.frames = [];
+    this.onClear();
   }
 }

@@ -48,11 +48,13 @@ export function createUi(app) {
   live.add(o, 'denoise', app.constants.denoise.methods).name('denoise (server)').onChange(set('denoise'));
   live.add(o, 'accumulate').name('accumulate (server)').onChange(set('accumulate'));
   live.add(o, 'predict', app.protocol.up.options.properties.predict.enum).name('predict the pose (server)').onChange(set('predict'));
+  live.add(o, 'jitter').name('jitter at rest (server)').onChange(set('jitter'));
   live.add({ connect: () => app.connect().catch(() => {}) }, 'connect').name('reconnect');
   live.add({ disconnect: () => app.disconnect() }, 'disconnect');
   const filter = gui.addFolder('filter (paper defaults)');
   filter.add(o, 'outer').name('outer filter').onChange(set('outer'));
   filter.add(o, 'interpolate').name('interpolation').onChange(set('interpolate'));
+  filter.add(o, 'history').name('display history (beyond the paper)').onChange(set('history'));
   filter.add(o, 'alpha', 0, 1, 0.01).name('interpolation α').onChange(set('alpha'));
   filter.add(o, 'sigma', 0.3, 1.5, 0.05).onChange(set('sigma'));
   filter.add(o, 'normal_power', 1, 128, 1).name('normal power').onChange(set('normal_power'));

@@ -8,6 +8,11 @@
 import * as THREE from 'three';
 import { shaderSource } from '../shaders.js';
 
+// Whether two samples' metadata describe one view (camera, jitter included, and size).
+function sameView(a, b) {
+  return a.width === b.width && a.height === b.height && JSON.stringify(a.camera) === JSON.stringify(b.camera);
+}
+
 export class HistoryPass {
   static shaders = ['superres.vert.glsl', 'history_update.frag.glsl'];
 
@@ -25,17 +30,19 @@ export class HistoryPass {
       historyDepthTolerance: { value: settings.depth_tolerance },
       historyNormalCos: { value: settings.normal_cos },
       historyFilterWeight: { value: settings.filter_weight },
+      historySpp: { value: 1 },
     };
     this.updateUniforms = {
       samples: { value: null }, hasSample: { value: false }, sampleLayer: { value: 0 }, sampleSize: { value: [1, 1] },
       sampleViewProjection: { value: new THREE.Matrix4() }, sampleView: { value: new THREE.Matrix4() },
-      magnification: { value: 2 }, radiusPx: { value: settings.radius_px }, maxWeight: { value: settings.max_weight },
+      magnification: { value: 2 }, radiusPx: { value: settings.radius_px }, sampleSpp: { value: 1 }, maxWeight: { value: settings.max_weight },
     };
     this.materials = new Map(); // side -> the update's material
     this.view = new THREE.Scene();
     this.targets = [];
     this.current = 0;
     this.integrated = null; // the sample frame the history last took in
+    this.before = null; // what the history was before it took that frame in (a refinement of it starts there)
   }
 
   // The SR pass's scene (its merged meshes): the same geometry, drawn with the update's materials.
@@ -82,6 +89,7 @@ export class HistoryPass {
     this.uniforms.historyOn.value = false;
     this.uniforms.history.value = this.targets[this.current].texture;
     this.integrated = null;
+    this.before = null;
   }
 
   setEnabled(on) {
@@ -91,8 +99,13 @@ export class HistoryPass {
   }
 
   // Takes in `frame` (the store's newest: {slot, meta, camera}) seen from the display `camera`:
-  // the update reads the current target and writes the other, which becomes the history.
+  // the update reads the current target and writes the other, which becomes the history. A frame
+  // that refines the last one taken in (its view, more paths) replaces it: it is taken in over the
+  // history from before that one (the server's refinement already holds the earlier paths).
   update(renderer, camera, frame, packed, magnification) {
+    const refines = this.integrated && sameView(frame.meta, this.integrated.meta) && frame.meta.spp > this.integrated.meta.spp;
+    if (!refines) this.before = this.readState();
+    this.setRead(this.before);
     const u = this.updateUniforms;
     u.samples.value = packed;
     u.hasSample.value = true;
@@ -101,22 +114,34 @@ export class HistoryPass {
     u.sampleViewProjection.value.multiplyMatrices(frame.camera.projectionMatrix, frame.camera.matrixWorldInverse);
     u.sampleView.value.copy(frame.camera.matrixWorldInverse);
     u.magnification.value = magnification;
-    const next = this.targets[1 - this.current];
-    renderer.setRenderTarget(next);
+    u.sampleSpp.value = frame.meta.spp;
+    const written = 1 - this.before.index;
+    renderer.setRenderTarget(this.targets[written]);
     const clear = [renderer.getClearColor(new THREE.Color()), renderer.getClearAlpha()];
     renderer.setClearColor(0x000000, 0); // an integer target: three clears it with these as words
     renderer.clear();
     renderer.setClearColor(...clear);
     renderer.render(this.view, camera);
     renderer.setRenderTarget(null);
-    this.current = 1 - this.current;
-    const h = this.uniforms;
-    h.history.value = next.texture;
-    h.historyOn.value = true;
     camera.updateMatrixWorld();
-    h.historyViewProjection.value.multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse);
-    h.historyView.value.copy(camera.matrixWorldInverse);
+    this.setRead({ index: written, on: true, viewProjection: new THREE.Matrix4().multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse), view: camera.matrixWorldInverse.clone() });
+    this.uniforms.historySpp.value = frame.meta.spp;
     this.integrated = frame;
+  }
+
+  // Which target the SR pass (and the next update) reads, and the camera it was written at.
+  readState() {
+    const h = this.uniforms;
+    return { index: this.current, on: h.historyOn.value, viewProjection: h.historyViewProjection.value.clone(), view: h.historyView.value.clone() };
+  }
+
+  setRead({ index, on, viewProjection, view }) {
+    const h = this.uniforms;
+    this.current = index;
+    h.history.value = this.targets[index].texture;
+    h.historyOn.value = on;
+    h.historyViewProjection.value.copy(viewProjection);
+    h.historyView.value.copy(view);
   }
 
   // The history's texels as [depth, normal (oct, packed), irradiance rg, irradiance b + weight] words, rows bottom-up.

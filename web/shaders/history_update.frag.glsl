@@ -21,12 +21,13 @@ uniform mat4 sampleViewProjection;
 uniform mat4 sampleView;
 uniform float magnification; // display pixels per sample texel
 uniform float radiusPx;
-uniform float maxWeight;
+uniform float sampleSpp; // the newest sample's paths per texel: what an exact hit weighs
+uniform float maxWeight; // in exact hits of the newest sample
 
 layout(location = 0) out highp uvec4 outPacked;
 
-// The newest sample's texel under P: its weight (1 - d / radius)^2 (d: display pixels from P to the
-// texel's centre, 0 beyond the radius), its irradiance in I; 0 off the sample or where depth or
+// The newest sample's texel under P: its weight spp (1 - d / radius)^2 (d: display pixels from P to
+// the texel's centre, 0 beyond the radius), its irradiance in I; 0 off the sample or where depth or
 // normal disagree.
 float directHit(vec3 P, vec3 n, out vec3 I) {
   I = vec3(0.0);
@@ -44,13 +45,13 @@ float directHit(vec3 P, vec3 n, out vec3 I) {
   float d = length((u - (vec2(t) + 0.5)) * magnification);
   I = vec3(unpackHalf2x16(texel.z), unpackHalf2x16(texel.w).x);
   float w = 1.0 - min(d / radiusPx, 1.0);
-  return w * w;
+  return sampleSpp * w * w;
 }
 
 void main() {
   vec3 n = normalize(vWorldNormal) * (gl_FrontFacing ? 1.0 : -1.0);
   vec3 prior, hit;
-  float pw = min(historyLookup(vWorldPosition, n, prior), maxWeight);
+  float pw = min(historyLookup(vWorldPosition, n, prior), maxWeight * sampleSpp);
   float hw = directHit(vWorldPosition, n, hit);
   float total = pw + hw;
   vec3 mean = total > 0.0 ? (prior * pw + hit * hw) / total : vec3(0.0);

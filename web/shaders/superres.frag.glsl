@@ -55,6 +55,7 @@ uniform float ringBoundMargin;
 uniform float alpha;
 uniform float noWeightEpsilon;
 uniform float historyFilterWeight; // what the filter's estimate counts for beside the history (history.glsl)
+uniform float historySpp; // the newest sample's paths per texel: what one exact hit of it weighs
 
 // 0 colour, 1 world position, 2 normal, 3 albedo, 4 emissive, 5 irradiance, 6 filter class,
 // 7 (uv, material index, 1), 8 (dFdx(uv), dFdy(uv)): what the albedo's footprint taps start from
@@ -187,7 +188,7 @@ void main() {
   // one exact hit, where a sample saw the point (twin: srssis.twin.history.blend)
   vec3 hI;
   float hw = historyLookup(vWorldPosition, n, hI);
-  float own = c1 != FILTER_NONE || c0 != FILTER_NONE ? historyFilterWeight * max(1.0 - hw, 0.0) : 0.0;
+  float own = c1 != FILTER_NONE || c0 != FILTER_NONE ? historyFilterWeight * max(historySpp - hw, 0.0) : 0.0;
   if (hw > 0.0) irr = (hI * hw + irr * own) / (hw + own);
 
   // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not

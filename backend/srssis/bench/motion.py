@@ -18,6 +18,10 @@ Methods, at each magnification:
   the middle of its use (srssis.predict: the last two display frames' poses extrapolated by the
   time from that pose to its arrival plus one sample interval), as a live session with
   `predict` does;
+- srssis predicted + history: the predicted stream with the client's display-resolution history
+  (web/passes/HistoryPass.js) on, replayed in order: each sample taken in at the pose of the first
+  display frame drawn after it arrived, as the live page does (the other srssis rows have it off:
+  the pipeline without it);
 - pixel streaming: native full-resolution radiance at the live spp, rendered at the pose of its
   start time, same rate and latency, shown unchanged from its arrival until the next (the live
   client's pixel mode): its lag is its real cost.
@@ -37,7 +41,7 @@ import numpy as np
 
 from srssis.bench.client import sample_message
 from srssis.bench.metrics import psnr, psnr_from_mse
-from srssis.bench.quality import View, adequate_reference, sample_frame, show_samples, view_buffers
+from srssis.bench.quality import View, adequate_reference, redraw, sample_frame, show_samples, view_buffers
 from srssis.bench.rows import MotionRow
 from srssis.bench.video import transmit, transmit_irradiance
 from srssis.camera import Camera
@@ -53,6 +57,7 @@ from srssis.twin.superres import SampleFrame, seen_by_sample
 
 RAW, DENOISED, ACCUMULATED = "srssis", "srssis denoised", "srssis denoised + accumulated"
 PREDICTED = "srssis predicted"  # denoised + accumulated, sampled where the camera will be
+HISTORY = "srssis predicted + history"  # and the client's display history
 PIXEL = "pixel streaming"
 SRSSIS_METHODS = {RAW: (denoise.OFF, False), DENOISED: (denoise.OIDN, False), ACCUMULATED: (denoise.OIDN, True)}
 EPS = 1e-9  # times are sums of fractions: a sample due exactly at a frame's time is there
@@ -198,6 +203,31 @@ def pixel_stream(sampler: Sampler, view: View, poses: list[Camera], spp: int, se
     return frames, [f.astype(np.float64) / 255.0 for f in sent.frames]
 
 
+def taken_in_at(k: int, rate: float, latency: float, fps: float) -> int:
+    """The display frame whose drawing takes sample k into the history: the first at or after its arrival."""
+    return math.ceil(arrival(k, rate, latency) * fps - EPS)
+
+
+def history_images(page, cameras: list[Camera], view: View, shown: list[Shown], messages: list[dict], rate: float,
+                   latency: float, fps: float) -> dict[int, np.ndarray]:
+    """The judged frames' images (by frame) with the display history on, the samples replayed in
+    order: each loaded and taken in at the pose of the display frame that first draws it."""
+    page.evaluate("() => window.srssis.clearSamples()")
+    page.evaluate("(o) => window.srssis.setOptions(o)", {"history": True})
+    images, k = {}, 0
+    for s in sorted(shown, key=lambda x: x.frame):
+        while k <= s.newer:
+            at = taken_in_at(k, rate, latency, fps)
+            page.evaluate("(c) => window.srssis.setCamera(c)", cameras[at].with_aspect(view.width / view.height).model_dump())
+            page.evaluate("(m) => window.srssis.loadSample(m)", messages[k])
+            page.evaluate("() => window.srssis.renderFrame()")
+            k += 1
+        page.evaluate("(c) => window.srssis.setCamera(c)", cameras[s.frame].with_aspect(view.width / view.height).model_dump())
+        images[s.frame] = redraw(page, alpha=s.alpha)
+    page.evaluate("(o) => window.srssis.setOptions(o)", {"history": False})
+    return images
+
+
 def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: list[float], spp: int, rate: float,
             latency: float, count: int, fps: float, seed: int, codec_name: str, ref_spp: int, ref_spp_max: int,
             progress=None) -> tuple[list[MotionRow], list[tuple[str, float, dict, np.ndarray]]]:
@@ -214,7 +244,12 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
     natives, native_images = pixel_stream(sampler, view, poses, spp, seed, rate, codec_name)
     if progress:
         progress("samples")
-    keys = [(m, s) for s in scales for m in streams[s]] + [(PIXEL, 1.0)]
+    page.evaluate("(o) => window.srssis.setOptions(o)", {"history": False})  # the rows without it
+    replayed = {}
+    for scale in scales:
+        page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": scale, "msaa": True, "interpolate": True})
+        replayed[scale] = history_images(page, cameras, view, shown, streams[scale][PREDICTED][1], rate, latency, fps)
+    keys = [(m, s) for s in scales for m in [*streams[s], HISTORY]] + [(PIXEL, 1.0)]
     tallies = {key: Tally.empty() for key in keys}
     refs, grids = [], []
     for s in shown:
@@ -231,6 +266,7 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
                 buffers = view_buffers(page)  # the display's G-buffer at this pose (any scale's)
             masks[RAW, scale] = seen_masks(buffers, geometry_frame(streams[scale][RAW][0][s.newer]))
             masks[PREDICTED, scale] = seen_masks(buffers, geometry_frame(streams[scale][PREDICTED][0][s.newer]))
+            images[HISTORY, scale], masks[HISTORY, scale] = replayed[scale][s.frame], masks[PREDICTED, scale]
         images[PIXEL, 1.0] = native_images[s.newer]
         masks[PIXEL, 1.0] = seen_masks(buffers, geometry_frame(natives[s.newer]))
         best = lambda ref: max(psnr(image, ref) for image in images.values())  # noqa: E731

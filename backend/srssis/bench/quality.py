@@ -15,6 +15,11 @@ Methods, per magnification s (sample w/s × h/s):
   streamed and upscaled on the client (what a low-resolution pixel stream plus upscaling gives);
   rendered jittered (anti-aliased pixels, as a pixel stream would be) where srssis samples texel centres;
 - native pixel streaming (s = 1): full-resolution radiance at the same spp through the codec (jittered).
+- srssis (no history): the shader with the client's display-resolution history off (the paper's
+  filter alone: web/passes/HistoryPass.js), where srssis has it on as the page does;
+- srssis jittered ×k² (history): a resting view's k × k cycle of jittered samples
+  (srssis.render.jitter), each at the same spp through the codec, taken in by the history one by
+  one at the view's camera, as a resting live session sends them: as many paths in all as native.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from srssis.stream.display import to_display
 from srssis.bench.metrics import display_float, flip, psnr, psnr_noise_corrected, ssim
 from srssis.bench.references import CEILING_SEEDS, cached_spp, noise_ceiling, reference_radiance, reference_sample
 from srssis.stream.sample_io import encode_sample
-from srssis.render import denoise
+from srssis.render import denoise, jitter
 from srssis.render.sampler import Sample, Sampler
 from srssis.twin.superres import SampleFrame, ViewBuffers, bilinear_irradiance
 from srssis.bench import upscale
@@ -44,6 +49,7 @@ SAMPLE_SEED = 11  # far from the references' seeds: a sample never repeats a ref
 CEILING_MARGIN_DB = 6.0  # a reference's ceiling stands this far above the best figure it judges
 
 NO_MSAA, DIRECT = "srssis (no MSAA)", "srssis (direct estimate)"  # and SRSSIS, NATIVE, DENOISED (rows)
+NO_HISTORY, JITTERED = "srssis (no history)", "srssis jittered ×k² (history)"
 BILINEAR, BICUBIC, EASU = "bilinear irradiance", "bicubic radiance", "FSR 1 EASU radiance"
 
 
@@ -113,6 +119,30 @@ def show_samples(page, scene: str, messages: list[dict], **options) -> np.ndarra
     return redraw(page, **options)
 
 
+def show_in_turn(page, messages: list[dict], **options) -> np.ndarray:
+    """The client's final image after these sample messages came one by one, a frame drawn after
+    each (so the display history takes each in, as a live page does)."""
+    page.evaluate("() => window.srssis.clearSamples()")
+    if options:
+        page.evaluate("(o) => window.srssis.setOptions(o)", options)
+    for message in messages:
+        page.evaluate("(m) => window.srssis.loadSample(m)", message)
+        page.evaluate("() => window.srssis.renderFrame()")
+    return read_pixels(page)[..., :3].astype(np.float64) / 255.0
+
+
+def jittered_case(page, sampler: Sampler, view: View, camera: Camera, w: int, h: int, scale: float, spp: int, seed: int,
+                  codec_name: str) -> tuple[np.ndarray, int]:
+    """A resting view's jitter cycle at this magnification, shown in turn: (image, mean bytes per frame)."""
+    messages, sizes = [], []
+    for k, offset in enumerate(jitter.sequence(jitter.cells(scale))):
+        sample = render_sample(sampler, view, camera.with_jitter(offset), w, h, spp, seed + 1 + k)
+        message, _, _, size = streamed_sample(sample, view.scene, codec_name)
+        messages.append(message)
+        sizes.append(size)
+    return show_in_turn(page, messages, history=True), int(np.mean(sizes))
+
+
 def view_buffers(page) -> ViewBuffers:
     position, normal, albedo, emissive = (read_buffer(page, n) for n in ("position", "normal", "albedo", "emissive"))
     return ViewBuffers(position[..., :3], normal[..., :3], albedo[..., :3], emissive[..., :3], position[..., 3] > 0.5)
@@ -159,9 +189,13 @@ def magnified_case(page, sampler: Sampler, view: View, scale: float, spp: int, s
     message, received, mapping, size = streamed_sample(sample, view.scene, codec_name)
     case.images[SRSSIS] = show_samples(page, view.scene, [message])
     case.images[NO_MSAA] = redraw(page, msaa=False)
+    case.images[NO_HISTORY] = show_samples(page, view.scene, [message], msaa=True, history=False)
+    page.evaluate("(o) => window.srssis.setOptions(o)", {"history": True})
     colour, _ = bilinear_irradiance(view_buffers(page), sample_frame(sample, received, mapping), background=view.background)
     case.images[BILINEAR] = np.flipud(display_float(colour))
-    case.bytes_per_frame.update({SRSSIS: size, NO_MSAA: size, BILINEAR: size})
+    case.bytes_per_frame.update({SRSSIS: size, NO_MSAA: size, BILINEAR: size, NO_HISTORY: size})
+    if scale > 1:
+        case.images[JITTERED], case.bytes_per_frame[JITTERED] = jittered_case(page, sampler, view, camera, w, h, scale, spp, seed, codec_name)
     message, _, _, size = streamed_sample(denoised(sample), view.scene, codec_name)
     case.images[DENOISED] = show_samples(page, view.scene, [message], msaa=True)
     case.bytes_per_frame[DENOISED] = size

@@ -3,13 +3,14 @@ web/shaders/history.glsl, history_update.frag.glsl, and its use in superres.frag
 
 Beyond the paper: each sample's irradiance is known at its texels' centres only. When a new sample
 arrives, every display pixel looks up the newest sample's texel its point falls in (`direct_hits`):
-that texel's irradiance, weighted by how close the texel's centre ray lands to the pixel's point
-((1 − d / radius)², d in display pixels, 0 from one pixel away), kept where depth and normal agree. The history adds it to
-what it had for the same point (`lookup`: the point projected into the camera the history was
-written at, the nearest texel, kept where depth and normal agree), a weighted mean whose weight is
-capped at `max_weight`. Every frame then mixes the history with the joint bilateral estimate
-(`blend`), which fills in what the history lacks of one exact hit (nothing where no sample saw the
-point).
+that texel's irradiance, weighted by its paths and by how close the texel's centre ray lands to the
+pixel's point (spp · (1 − d / radius)², d in display pixels, 0 from one pixel away), kept where
+depth and normal agree. The history adds it to what it had for the same point (`lookup`: the point
+projected into the camera the history was written at, the nearest texel, kept where depth and
+normal agree), a weighted mean whose weight is capped at `max_weight` hits of the newest sample's
+paths. A sample that refines the last one (its view, more paths) replaces it instead. Every frame
+then mixes the history with the joint bilateral estimate (`blend`), which fills in what the
+history lacks of one exact hit (nothing where no sample saw the point).
 
 At rest with jittered samples (the texel grid moved by a k × k Halton sequence of display-pixel
 steps), every pixel gets one exact hit per cycle: after k² samples the image holds full-resolution
@@ -70,9 +71,10 @@ def lookup(history: HistoryFrame | None, position: np.ndarray, normal: np.ndarra
     return np.where(ok[:, None], history.irradiance[ty, tx], 0.0), np.where(ok, history.weight[ty, tx], 0.0)
 
 
-def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, magnification: float, s: dict | None = None):
+def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, magnification: float, spp: float,
+                s: dict | None = None):
     """The newest sample's texel under each point: (irradiance (N, 3), weight (N,)), the weight
-    (1 − d / radius)² (0 beyond) of the point's distance d from the texel's centre, in display
+    spp · (1 − d / radius)² (0 beyond) of the point's distance d from the texel's centre, in display
     pixels (texels × magnification), 0 off the sample or where depth or normal disagree."""
     s = s or settings()
     w, h = sample.size
@@ -83,22 +85,24 @@ def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, m
     texel = sample.gbuffer[ty, tx]
     ok = inside & _agrees(texel[:, 3], texel[:, :3], d_p, normal, s)
     d = np.linalg.norm((u - (t + 0.5)) * magnification, axis=1)
-    weight = (1.0 - np.minimum(d / s["radius_px"], 1.0)) ** 2
+    weight = spp * (1.0 - np.minimum(d / s["radius_px"], 1.0)) ** 2
     return np.where(ok[:, None], sample.irradiance[ty, tx], 0.0), np.where(ok, weight, 0.0)
 
 
 def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, sample: SampleFrame, magnification: float,
-           s: dict | None = None) -> HistoryFrame:
-    """The history after `sample` came, written at the display camera `camera` over the display
-    pixels `view` covers (its pixel-centre points and normals)."""
+           spp: float, s: dict | None = None) -> HistoryFrame:
+    """The history after `sample` (of `spp` paths per texel) came, written at the display camera
+    `camera` over the display pixels `view` covers (its pixel-centre points and normals). A sample
+    that refines the one taken in last (its view, more paths) is taken in over the history from
+    before that one (HistoryPass.update), so it replaces it."""
     s = s or settings()
     h, w = view.covered.shape
     mask = view.covered.ravel()
     pos = view.position.reshape(-1, 3)[mask].astype(np.float64)
     nrm = view.normal.reshape(-1, 3)[mask].astype(np.float64)
     prior, prior_w = lookup(history, pos, nrm, s)
-    prior_w = np.minimum(prior_w, s["max_weight"])
-    hit, hit_w = direct_hits(sample, pos, nrm, magnification, s)
+    prior_w = np.minimum(prior_w, s["max_weight"] * spp)
+    hit, hit_w = direct_hits(sample, pos, nrm, magnification, spp, s)
     total = prior_w + hit_w
     mean = (prior * prior_w[:, None] + hit * hit_w[:, None]) / np.maximum(total, 1e-12)[:, None]
     depth = into_sample(camera, (w, h), pos)[1]
@@ -110,17 +114,18 @@ def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, samp
     return out
 
 
-def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarray, supported: np.ndarray,
+def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarray, supported: np.ndarray, spp: float,
           s: dict | None = None) -> np.ndarray:
     """A frame's irradiance (H, W, 3): the history's mean where it has weight w, mixed with the
-    joint bilateral estimate `irradiance`, which fills in what the history lacks of one exact hit:
-    it counts for filter_weight · max(1 − w, 0) where `supported` (a sample saw the point), and
-    not at all elsewhere. At rest after a jitter cycle (w ≈ 1 everywhere) the history alone shows."""
+    joint bilateral estimate `irradiance` of the newest sample (`spp` paths), which fills in what
+    the history lacks of one exact hit of it: it counts for filter_weight · max(spp − w, 0) where
+    `supported` (a sample saw the point), and not at all elsewhere. At rest after a jitter cycle
+    (w ≥ spp everywhere) the history alone shows."""
     s = s or settings()
     pos = view.position.reshape(-1, 3).astype(np.float64)
     nrm = view.normal.reshape(-1, 3).astype(np.float64)
     hist, hist_w = lookup(history, pos, nrm, s)
-    own = np.where(supported.ravel(), s["filter_weight"] * np.maximum(1.0 - hist_w, 0.0), 0.0)
+    own = np.where(supported.ravel(), s["filter_weight"] * np.maximum(spp - hist_w, 0.0), 0.0)
     flat = irradiance.reshape(-1, 3)
     mixed = np.where((hist_w > 0)[:, None], (hist * hist_w[:, None] + flat * own[:, None]) / np.maximum(hist_w + own, 1e-12)[:, None], flat)
     return mixed.reshape(irradiance.shape)

@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import pytest
 
 from srssis.camera import Camera
+from srssis.render import jitter
 from srssis.serve.protocol import OptionsMessage, PingMessage, PoseMessage
 from srssis.serve.session.options import SessionOptions
 from srssis.serve.session.cost import CostMemory, RenderCost
@@ -16,7 +17,8 @@ PIXELS = (W // SCALE) * (H // SCALE)
 
 
 def _options(**kw) -> SessionOptions:
-    return SessionOptions(**{"scene": "cornell", "scene_path": "cornell.glb", "width": W, "height": H, "scale": SCALE, **kw})
+    """A session's options; jitter off but where a test turns it on (one grid: refinement is the plain progressive one)."""
+    return SessionOptions(**{"scene": "cornell", "scene_path": "cornell.glb", "width": W, "height": H, "scale": SCALE, "jitter": False, **kw})
 
 
 def _pose(seq: int, x: float = 0.0) -> PoseMessage:
@@ -79,6 +81,45 @@ def test_a_converged_view_sends_its_last_frame_again_when_a_keyframe_is_due():
     assert scheduler.next(keyframe_due=False) is None
     step = scheduler.next(keyframe_due=True)
     assert isinstance(step, Resend) and step.sample is last and step.pose.seq == 0
+
+
+@pytest.mark.parametrize("scale", [2, 3])
+def test_a_resting_view_is_refined_in_a_cycle_of_jittered_grids(scale):
+    """Jittered samples at rest: after the first (unjittered) sample, every refinement renders the
+    grid with the fewest paths, in the cycle's order, each refining its own grid's last sample,
+    until every grid of the k × k cycle has max_spp; then quiet (a keyframe: the last one again)."""
+    scheduler = Scheduler(_options(target_rate=4, max_spp=16, scale=scale, jitter=True))
+    pixels = (W // scale) * (H // scale)
+    scheduler.receive(_pose(0))
+    scheduler.measured(250.0, 8, pixels)  # a frame's budget is 8 spp
+    steps = []
+    while (step := scheduler.next()) is not None:
+        steps.append(step)
+        _render(scheduler, step, ms_per_path=250.0 / (8 * pixels))
+    cycle = jitter.sequence(scale)
+    # 8 spp each: the first sample, every other grid once, then every grid again (to 16), in the cycle's order
+    assert [tuple(s.camera.jitter) for s in steps] == [(0.0, 0.0)] + [g for g in cycle if g != (0.0, 0.0)] + list(cycle)
+    grids = {tuple(s.camera.jitter) for s in steps}
+    assert set(cycle) <= grids and all(scheduler.grids[g].spp == 16 for g in cycle)
+    assert all(s.previous is None or tuple(s.previous.camera.jitter) == tuple(s.camera.jitter) for s in steps)  # each refines its own
+    assert scheduler.converged(scheduler.sample) and scheduler.next() is None
+    assert isinstance(scheduler.next(keyframe_due=True), Resend)
+    scheduler.receive(_pose(1, x=0.5))  # a new pose: one fresh, unjittered sample
+    step = scheduler.next()
+    assert step.previous is None and not step.camera.jittered and scheduler.grids == {}
+
+
+def test_jitter_off_and_pixel_mode_refine_one_grid():
+    for options in (_options(jitter=False), _options(mode="pixel", jitter=True)):
+        scheduler = Scheduler(options)
+        assert scheduler.cycle() == ()
+
+
+def test_a_jitter_the_client_sends_is_not_rendered():
+    scheduler = Scheduler(_options(predict="off", jitter=True))
+    pose = _pose(0)
+    scheduler.receive(pose.model_copy(update={"camera": pose.camera.with_jitter((0.5, 0.5))}))
+    assert not scheduler.next().camera.jittered
 
 
 def test_a_new_pose_starts_afresh_and_older_poses_are_ignored():

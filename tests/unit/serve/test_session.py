@@ -7,6 +7,8 @@ import json
 from functools import partial
 
 import pytest
+
+from srssis.render import jitter
 from pydantic import ValidationError
 
 from srssis.camera import Camera
@@ -112,7 +114,7 @@ async def _open(service, **options):
 
 def test_a_session_refines_a_resting_view_then_goes_quiet(make_sample):
     async def scenario():
-        manager, session, peer = await _open(FakeService(make_sample), max_spp=16)
+        manager, session, peer = await _open(FakeService(make_sample), max_spp=16, jitter=False)
         peer.on_message(POSE)
         await _until(lambda: any(m["converged"] for m in peer.messages("frame")))
         await asyncio.sleep(0.2)
@@ -130,9 +132,26 @@ def test_a_session_refines_a_resting_view_then_goes_quiet(make_sample):
     asyncio.run(scenario())
 
 
+def test_a_resting_view_is_refined_in_jittered_grids_then_goes_quiet(make_sample):
+    """With jitter (the default), each refinement is the next grid of the cycle: its frame's camera
+    says the jitter, and the view has converged once every grid has max_spp."""
+    async def scenario():
+        _, session, peer = await _open(FakeService(make_sample), max_spp=4, scale=2)
+        peer.on_message(POSE)
+        await _until(lambda: any(m["converged"] for m in peer.messages("frame")))
+        await asyncio.sleep(0.2)
+        frames = peer.messages("frame")
+        grids = [tuple(m["meta"]["camera"].get("jitter", (0.0, 0.0))) for m in frames]
+        assert grids == [(0.0, 0.0), *jitter.sequence(2)]
+        assert [m["converged"] for m in frames] == [False] * 4 + [True]
+        await session.close()
+
+    asyncio.run(scenario())
+
+
 def test_a_keyframe_request_at_rest_sends_the_last_frame_again(make_sample):
     async def scenario():
-        _, session, peer = await _open(FakeService(make_sample), max_spp=4)
+        _, session, peer = await _open(FakeService(make_sample), max_spp=4, jitter=False)
         peer.on_message(POSE)
         await _until(lambda: len(peer.messages("frame")) == 1)
         peer.on_keyframe()

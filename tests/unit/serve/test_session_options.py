@@ -39,7 +39,7 @@ def test_the_hello_names_the_sessions_denoise_and_accumulate(make_sample):
 def test_a_bad_denoise_value_is_an_error_reply_and_the_session_goes_on(make_sample):
     async def scenario():
         service = RecordingService(make_sample)
-        _, session, peer = await _open(service, max_spp=4)
+        _, session, peer = await _open(service, max_spp=4, jitter=False)
         peer.on_message(POSE)
         await _until(lambda: len(peer.messages("frame")) == 1)
         for bad in (_options_message(denoise="bm3d"), _options_message(accumulate="no")):
@@ -62,7 +62,7 @@ def test_a_bad_denoise_value_is_an_error_reply_and_the_session_goes_on(make_samp
 def test_denoise_changed_renders_the_view_again_with_the_new_method(make_sample):
     async def scenario():
         service = RecordingService(make_sample)
-        _, session, peer = await _open(service, max_spp=4)
+        _, session, peer = await _open(service, max_spp=4, jitter=False)
         peer.on_message(POSE)
         await _until(lambda: len(peer.messages("frame")) == 1)
         assert service.jobs[0][0].denoise == "oidn"  # the session default (shared/constants.json)
@@ -78,7 +78,7 @@ def test_denoise_changed_renders_the_view_again_with_the_new_method(make_sample)
 def test_accumulate_off_drops_the_history_and_on_builds_it_again(make_sample):
     async def scenario():
         service = RecordingService(make_sample)
-        _, session, peer = await _open(service, max_spp=4)
+        _, session, peer = await _open(service, max_spp=4, jitter=False)
         peer.on_message(POSE)
         await _until(lambda: len(peer.messages("frame")) == 1)
         assert session.history is not None and service.histories == [None]  # the first sample had none to start from

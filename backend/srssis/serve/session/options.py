@@ -36,11 +36,12 @@ class SessionRequest(BaseModel):
     denoise: Denoise = denoising.settings()["session_default"]  # what cleans each sample's irradiance (OIDN or nothing)
     accumulate: bool = True  # each sample starts from the last one's irradiance, reprojected (srssis.render.accumulate)
     predict: Literal["off", "linear"] = "linear"  # each sample where the camera will be when shown (srssis.predict)
+    jitter: bool = True  # a resting view is refined in a cycle of jittered sample grids (srssis.render.jitter)
 
 
 class SessionOptions(SessionRequest):
     """A session's options: the request's fields and the file its scene name resolved to. The
-    options message changes scale, target_rate, max_spp, denoise, accumulate and predict (scheduler.py
+    options message changes scale, target_rate, max_spp, denoise, accumulate, predict and jitter (scheduler.py
     CHANGEABLE_OPTIONS); each change is validated again."""
 
     model_config = ConfigDict(validate_assignment=True)

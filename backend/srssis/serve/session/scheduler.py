@@ -18,6 +18,13 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   (tests/unit/serve/test_scheduler.py).
 - A new session starts from the cost that sessions of the same scene measured last (CostMemory),
   so its first frame has its share's spp rather than `FIRST_SPP`.
+- With `jitter` (the default, irradiance only), a resting view is refined in a cycle of jittered
+  sample grids (srssis.render.jitter: the k × k display pixels of a texel at magnification k),
+  each its own progressive sample up to `max_spp`, visited fewest paths first: the client's
+  display history (web/passes/HistoryPass.js) keeps every grid, so the resting image converges to
+  full-resolution irradiance. It has converged once every grid of the cycle has `max_spp`: as
+  many paths as native pixel streaming at `max_spp`. A grid's first sample is not accumulated
+  onto another grid's (the reprojection would blur what the jitter resolves).
 - With `predict` "linear" (the default), a new view is rendered where the camera will be when
   its sample is shown (srssis.predict): the last poses extrapolated by the time since the latest
   arrived, the render time and one sample interval. A camera that sent no pose for `predict.MAX_GAP_MS` has
@@ -34,13 +41,15 @@ import numpy as np
 
 from srssis.camera import Camera
 from srssis.predict import PosePredictor
+from srssis.render import jitter
 from srssis.render.shapes import sample_camera
 from srssis.serve.session.cost import RenderCost
 from srssis.serve.protocol import OptionsMessage, PoseMessage
 
 MOVING_SPP_RANGE = (1, 64)
 FIRST_SPP = 4  # before the first render has been measured
-CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate", "predict")
+CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate", "predict", "jitter")
+NO_JITTER = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,7 @@ class Scheduler:
         self.pose_arrived = 0.0  # when the latest pose came (clock)
         self.pose: PoseMessage | None = None
         self.sample = None  # the last sample sent (camera, width, height, spp)
+        self.grids: dict[tuple[float, float], object] = {}  # the resting view's last sample of each jitter grid
         self.cost = RenderCost(cost_ms_per_path)
         self.last_render_ms = 0.0
         self.last_spp = 0  # paths per pixel the last render added
@@ -136,8 +146,18 @@ class Scheduler:
         self.cost.add(ms, spp * pixels)
 
     # --- the decision --------------------------------------------------------------------------
+    def cycle(self) -> tuple[tuple[float, float], ...]:
+        """The jitter grids a resting view is refined in; () without jitter."""
+        if not (self.options.jitter and self.options.framer.streams_irradiance):
+            return ()
+        grids = jitter.sequence(jitter.cells(self.options.scale))
+        return grids if len(grids) > 1 else ()
+
     def converged(self, sample) -> bool:
-        return sample.spp >= self.options.max_spp
+        cycle = self.cycle()
+        if not cycle:
+            return sample.spp >= self.options.max_spp
+        return all(g in self.grids and self.grids[g].spp >= self.options.max_spp for g in cycle)
 
     def next(self, keyframe_due: bool = False) -> Render | Resend | None:
         """What to do now for the latest pose; None: nothing (no pose yet, or converged)."""
@@ -149,10 +169,18 @@ class Scheduler:
         last = self.sample
         # the sample's camera is as rendered (clip planes snapped: srssis.render.shapes), so compare so
         same_view = (last is not None and (last.width, last.height) == (width, height)
-                     and sample_camera(last.camera, width, height) == sample_camera(camera, width, height))
+                     and sample_camera(last.camera.with_jitter(NO_JITTER), width, height) == sample_camera(camera, width, height))
+        if not same_view:
+            self.grids = {}
         if same_view and self.converged(last):
             return Resend(pose, last) if keyframe_due else None
         spp = self.budget_spp(width * height)
+        if same_view and self.cycle():
+            grid = min(self.cycle(), key=lambda g: self.grids[g].spp if g in self.grids else 0)  # fewest paths first, in cycle order
+            previous = self.grids.get(grid)
+            done = previous.spp if previous is not None else 0
+            return Render(pose, camera.with_jitter(grid), width, height, min(spp, self.options.max_spp - done), previous=previous,
+                          options_version=self.options_version)
         if same_view:
             return Render(pose, camera, width, height, min(spp, self.options.max_spp - last.spp), previous=last,
                           options_version=self.options_version)
@@ -161,13 +189,16 @@ class Scheduler:
     def camera_to_render(self, pose: PoseMessage) -> Camera:
         """The pose's camera, or, predicting, where it will be when this frame's sample is shown."""
         since_ms = 1000.0 * (self.clock() - self.pose_arrived)
+        exact = pose.camera.with_jitter(NO_JITTER)  # the grid is the server's to move
         if self.options.predict != "linear" or since_ms > self.predictor.max_gap_ms:
-            return pose.camera
+            return exact
         horizon = since_ms + self.last_render_ms + 1000.0 / self.options.target_rate
-        return self.predictor.predict(horizon) or pose.camera
+        return (self.predictor.predict(horizon) or exact).with_jitter(NO_JITTER)
 
     def sent(self, sample, step: Render | Resend | None = None) -> None:
         """`sample` went out: the next decision refines it (or moves on from it). One rendered for a
         Render decided before the options last changed is not refined: the view starts afresh."""
         stale = isinstance(step, Render) and step.options_version != self.options_version
         self.sample = None if stale else sample
+        if not stale:
+            self.grids[tuple(sample.camera.jitter)] = sample
