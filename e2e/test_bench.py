@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from srssis.bench import flicker, live, quality
+from srssis.bench import client_cost, flicker, live, quality
 from srssis.bench.rows import (NATIVE_EQUAL_TIME_DENOISED, IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, SERVER_ACCUMULATE,
                                SERVER_DENOISE, SERVER_NATIVE, SERVER_PROBE_DENOISE, SERVER_SAMPLE)
 
@@ -65,6 +65,17 @@ def test_srssis_beats_upscaled_radiance_at_high_magnification(bench):
     _, results = bench
     by = {r["method"]: r for r in _rows(results, "quality", scene="cornell", scale=6.0)}
     assert by[quality.SRSSIS]["psnr"] > max(by[quality.BICUBIC]["psnr"], by[quality.EASU]["psnr"])
+
+
+def test_a_jitter_cycle_at_rest_beats_one_sample_at_x4(bench):
+    """Jittered samples at rest: the k × k cycle of jittered samples, kept by the display history,
+    resolves what one sample's filter blurs (cornell at ×4, quick: +4.7 dB measured, native within 1 dB)."""
+    _, results = bench
+    by = {r["method"]: r["psnr"] for r in _rows(results, "quality", scene="cornell", scale=4.0)}
+    (native,) = _rows(results, "quality", scene="cornell", method=quality.NATIVE)
+    assert by[quality.JITTERED] > by[quality.NO_HISTORY] + 2.0, by
+    assert by[quality.JITTERED] > native["psnr"] - 1.5, (by, native["psnr"])
+    assert abs(by[quality.SRSSIS] - by[quality.NO_HISTORY]) < 0.3, by  # one sample: the history changes little
 
 
 @pytest.mark.parametrize("scene", ["cornell", "courtyard"])
@@ -154,7 +165,7 @@ def test_outer_filter_table_covers_every_move_and_config(bench):
 def test_client_cost_and_latency_are_measured(bench, scene):
     _, results = bench
     client = _rows(results, "client", scene=scene)
-    assert len(client) == 3 and all(r["ms_per_frame"] > 0 for r in client)
+    assert len(client) == len(client_cost.DEFAULT_METHODS) and all(r["ms_per_frame"] > 0 for r in client)
     (lat,) = _rows(results, "latency", scene=scene)
     assert lat["count"] >= 2 and 0 < lat["median_ms"] < 30_000 and lat["predicted_ms"] > 0
 

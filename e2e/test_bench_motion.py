@@ -12,7 +12,7 @@ import pytest
 
 from srssis.bench import motion
 
-METHODS = (motion.RAW, motion.DENOISED, motion.ACCUMULATED, motion.PREDICTED)
+METHODS = (motion.RAW, motion.DENOISED, motion.ACCUMULATED, motion.PREDICTED, motion.HISTORY)
 
 
 @pytest.fixture(scope="module")

@@ -75,14 +75,15 @@ def test_standard_is_lit_by_its_lights(bench):
 
 
 def test_srssis_draws_what_the_client_draws(bench, page, server):
-    """The same two samples and camera in index.html's App: the same image."""
-    open_client(page, server, scene=SCENE, width=W, height=H, scale=2, msaa=1)
+    """The same two samples and camera in index.html's App: the same image (the display history not
+    read on either side: which samples the app's history took in depends on when its frames ran)."""
+    open_client(page, server, scene=SCENE, width=W, height=H, scale=2, msaa=1, history=0)
     page.evaluate("(c) => window.srssis.setCamera(c)", bench["camera"])
     for s in bench["samples"]:
         page.evaluate("(m) => window.srssis.loadSample(m)", s)
     page.evaluate("() => window.srssis.renderFrame()")
     app = read_pixels(page)[..., :3].astype(int)
-    ours = bench["images"]["srssis"][..., :3].astype(int)
+    ours = bench["images"]["srssis_no_history"][..., :3].astype(int)
     assert len(bench["samples"]) == 2
     assert ours.std() > 10  # a lit picture, not a flat fill
     diff = np.abs(app - ours).max(-1)

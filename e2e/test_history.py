@@ -153,7 +153,7 @@ def test_a_refinement_replaces_the_sample_it_refines(page, server, scene):
     """The server refines a resting view in steps, each sample holding the paths of the one before:
     the history takes it in over what it had before that one, so it shows the refinement alone."""
     camera = scene.poses["default"].with_aspect(W / H)
-    sample = Sampler(scene).render(camera, W // SCALE, H // SCALE, spp=1, seed=0)
+    sample = Sampler(scene).render(camera.with_jitter((0.25, 0.25)), W // SCALE, H // SCALE, spp=1, seed=0)  # hits: a grid on pixels
     first, refined = _synthetic(sample), replace(_synthetic(sample, 1.25), spp=4, passes=2)
     open_client(page, server, scene=SCENE, width=W, height=H, msaa=0, scale=SCALE)
     for s in (first, refined):
@@ -164,7 +164,7 @@ def test_a_refinement_replaces_the_sample_it_refines(page, server, scene):
     both = twin.update(twin.update(None, view, camera, _frame(page, "older"), SCALE, first.spp), view, camera,
                        _frame(page, "newer"), SCALE, refined.spp)
     hits = view.covered & (alone.weight > 0.01 * refined.spp)
-    assert hits.mean() > 0.7
+    assert hits.mean() > 0.15
     np.testing.assert_allclose(ours.weight[hits], alone.weight[hits], rtol=0.01, atol=0.01)
     assert (both.weight[hits] > 1.2 * alone.weight[hits]).all()  # what taking both in would have held
     truth = 1.25 * _stripes(view.position.astype(np.float64))

@@ -122,8 +122,13 @@ def test_decoded_irradiance_equals_what_the_server_sent(page, server):
 
 
 def test_a_still_camera_converges_then_the_stream_goes_quiet(page, server):
+    """At rest the server refines the view in its cycle of jittered grids (k x k at x k), each up to
+    maxspp, and says so once all have converged; then nothing more comes."""
     _connect(page, server, maxspp=32)
-    stats = _wait(page, lambda s: s["spp"] >= 32, what="convergence")
+    _wait(page, lambda s: page.evaluate("() => window.srssis.status.state") == "converged", timeout=120, what="convergence")
+    stats = _stats(page)
+    sent = _state(server, *_owner(page))["frames"]  # the server's count: the page may skip a frame that a newer one overtook
+    assert stats["spp"] >= 32 and sent >= 1 + round(SCALE) ** 2  # the first sample, then every grid
     time.sleep(2.0)
     assert _stats(page)["framesReceived"] == stats["framesReceived"]  # quiet
     page.evaluate("""() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.2; window.srssis.setCamera(c); }""")

@@ -75,7 +75,8 @@ def _received(got) -> np.ndarray:
 
 
 def test_denoised_accumulated_frames_decode_to_what_the_server_sent(page, server):
-    _connect(page, server, maxspp=SPP, denoise="oidn", accumulate=1)
+    # one grid: a jittered grid's first sample starts clean, so the converged frame would not carry the history
+    _connect(page, server, maxspp=SPP, denoise="oidn", accumulate=1, jitter=0)
     _wait_frame(page, lambda m: m["converged"], what="a converged first view")
     got = _last_frame(page)
     meta = got["b"]["meta"]

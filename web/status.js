@@ -45,7 +45,10 @@ export class StatusLine {
     const busy = meta.rate && targetRate && meta.rate < 0.9 * targetRate ? ` · server busy: ${meta.rate.toFixed(1)} of ${targetRate} samples/s` : '';
     if (this.state === 'connecting' || this.state === 'waiting') this.set('first-frame', `first frame: ${meta.spp} spp, ${size}${busy}`);
     else if (converged) this.set('converged', `converged: ${meta.spp} spp${behind}, ${size}`); // a move renders again
-    else this.set('refining', `refining: ${meta.spp} / ${target} spp${behind}, ${size}${busy}`);
+    else {
+      const grid = meta.camera?.jitter ? ', a jittered grid' : ''; // at rest: the cycle of grids (srssis.render.jitter)
+      this.set('refining', `refining: ${meta.spp} / ${target} spp${grid}${behind}, ${size}${busy}`);
+    }
   }
 
   // A step of the live session (sources/session-controller.js's events), in words: what happens

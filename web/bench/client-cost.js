@@ -6,6 +6,9 @@
 //             samples, MSAA as the app configures it) into its MSAA target, then PresentPass.
 //   srssis_prepass (only when asked for) the same after a depth pre-pass: only the front-most
 //             fragments shaded, at the cost of a second raster of the scene.
+//   srssis_no_history the same without reading the display history (HistoryPass), as the paper's
+//             client: what reading it costs each frame.
+//   history_update the history's update pass alone (once per sample that arrives, not per frame).
 //   unlit     the cheapest rasterizer client: the glTF's base colour and map (MeshBasicMaterial) in
 //             a forward pass into a target made like the SR pass's one, then three.js's OutputPass.
 //   standard  three.js lighting the scene itself: the GLTFLoader's MeshStandardMaterials, the glTF's
@@ -37,11 +40,13 @@ import { rendererInfo, timeMethods } from './timing.js';
 export const METHODS = {
   srssis: 'srssis (SR + present)',
   srssis_prepass: 'srssis (SR + present), depth pre-pass',
+  srssis_no_history: 'srssis (SR + present), display history not read',
+  history_update: 'history update pass (once per sample)',
   unlit: 'unlit albedo forward',
   standard: 'three.js MeshStandardMaterial, 8 shadowed lights',
   standard_static: 'three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps',
 };
-const DEFAULT_METHODS = ['srssis', 'unlit', 'standard'];
+const DEFAULT_METHODS = ['srssis', 'srssis_no_history', 'history_update', 'unlit', 'standard'];
 
 // One scene's three clients on the page's renderer.
 class Bench {
@@ -103,11 +108,22 @@ class Bench {
   // One display frame of a method, ending on the canvas.
   draw(method) {
     const r = this.renderer;
+    if (method === 'history_update') return this.updateHistory();
     if (!method.startsWith('srssis')) return this.baselines.draw(r, method, this.camera);
     r.toneMapping = THREE.NoToneMapping; // the app leaves three.js's defaults
     r.shadowMap.enabled = false;
     this.pipeline.srPass.setPrepass(method === 'srssis_prepass'); // render state only: no new program
+    const history = this.pipeline.historyPass.uniforms.historyOn;
+    const on = history.value;
+    if (method === 'srssis_no_history') history.value = false; // a uniform: no new program
     this.pipeline.drawFinal({ camera: this.camera, alpha: this.alpha }); // view 'final', no live session
+    history.value = on;
+  }
+
+  // The history takes the newest sample in again (the weights grow to their cap: the same work).
+  updateHistory() {
+    const { historyPass, samples, packPass, srPass } = this.pipeline;
+    if (samples.newer) historyPass.update(this.renderer, this.camera, samples.newer, packPass.texture, srPass.uniforms.magnification.value);
   }
 
   async measure({ frames = 20, rounds = 3, warmup = 3, methods = DEFAULT_METHODS } = {}) {

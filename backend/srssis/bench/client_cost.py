@@ -16,11 +16,13 @@ from srssis.bench.rows import ClientRow
 METHODS = {
     "srssis": "srssis (SR + present)",
     "srssis_prepass": "srssis (SR + present), depth pre-pass",
+    "srssis_no_history": "srssis (SR + present), display history not read",
+    "history_update": "history update pass (once per sample)",
     "unlit": "unlit albedo forward",
     "standard": "three.js MeshStandardMaterial, 8 shadowed lights",
     "standard_static": "three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps",
 }
-DEFAULT_METHODS = ("srssis", "unlit", "standard")
+DEFAULT_METHODS = ("srssis", "srssis_no_history", "history_update", "unlit", "standard")
 
 
 def open_page(page, server: str, scene: str):
