@@ -1,0 +1,71 @@
+"""The display history's twin (srssis.twin.history) on a synthetic scene: a plane seen by a pinhole
+camera, its irradiance a field with sharp edges, the samples' and the display's buffers traced
+exactly."""
+
+import numpy as np
+
+from srssis.camera import Camera, projection_matrix
+from srssis.render import jitter
+from srssis.twin import history
+from srssis.twin.superres import SampleFrame, ViewBuffers
+
+W, H, K = 64, 48, 4
+
+
+def _field(p: np.ndarray) -> np.ndarray:
+    """Stripes with hard edges, three channels."""
+    s = np.where(np.sin(2 * np.pi * (p[..., 0] + 0.5 * p[..., 1]) / 0.37) > 0, 1.5, 0.25)
+    return np.stack([s, 1.0 + 0 * s, 1.75 - s], -1)
+
+
+def _trace(cam: Camera, w: int, h: int):
+    """World points on the plane z = 0 and normals for the pixel centres of a w × h image of cam,
+    rows bottom-up (WebGL's), through its (jittered) projection."""
+    x, y = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    ndc = np.stack([2 * x / w - 1, 2 * y / h - 1, np.ones_like(x), np.ones_like(x)], -1)
+    inv = np.linalg.inv(projection_matrix(cam, w, h) @ np.linalg.inv(cam.matrix))
+    far = ndc @ inv.T
+    far = far[..., :3] / far[..., 3:]
+    d = far - cam.position
+    t = -cam.position[2] / d[..., 2]
+    p = cam.position + t[..., None] * d
+    return p, np.broadcast_to(np.array([0.0, 0.0, 1.0]), p.shape)
+
+
+def _sample(cam: Camera) -> SampleFrame:
+    w, h = W // K, H // K
+    p, n = _trace(cam.with_aspect(w / h), w, h)
+    depth = (p - cam.position) @ cam.forward
+    return SampleFrame(camera=cam, irradiance=_field(p), gbuffer=np.concatenate([n, depth[..., None]], -1).astype(np.float32))
+
+
+def _view(cam: Camera) -> ViewBuffers:
+    p, n = _trace(cam, W, H)
+    zeros = np.zeros_like(p)
+    return ViewBuffers(p, n, zeros, zeros, np.ones((H, W), bool))
+
+
+def test_a_resting_jitter_cycle_converges_to_the_full_resolution_field():
+    camera = Camera.look_at((0.2, 0.1, 2.0), (0.0, 0.0, 0.0), fov=50, aspect=W / H)
+    view = _view(camera)
+    truth = _field(view.position)
+    state = None
+    for offset in jitter.sequence(K):
+        state = history.update(state, view, camera, _sample(camera.with_jitter(offset)), K, spp=4)
+    assert (state.weight > 0.95 * 4).mean() > 0.99  # one exact hit on every pixel
+    mean = history.blend(state, view, np.zeros_like(truth), np.ones((H, W), bool), spp=4)
+    assert np.abs(mean - truth).max(-1).mean() < 1e-3
+    one = history.update(None, view, camera, _sample(camera), K, spp=4)
+    assert (one.weight > 0).mean() < 0.5  # an unjittered sample at x4 lands on no pixel centre but near some
+
+
+def test_the_history_follows_a_moved_camera_and_rejects_another_surface():
+    camera = Camera.look_at((0.0, 0.0, 2.0), (0.0, 0.0, 0.0), fov=50, aspect=W / H)
+    view = _view(camera)
+    state = history.update(None, view, camera, _sample(camera.with_jitter(jitter.sequence(K)[0])), K, spp=4)
+    moved = Camera.look_at((0.1, 0.0, 2.0), (0.1, 0.0, 0.0), fov=50, aspect=W / H)
+    mv = _view(moved)
+    irr, w = history.lookup(state, mv.position.reshape(-1, 3), mv.normal.reshape(-1, 3))
+    assert (w > 0).mean() > 0.02  # the hits the first camera kept, found from the moved one
+    flipped = -mv.normal.reshape(-1, 3)  # another surface at the same points
+    assert history.lookup(state, mv.position.reshape(-1, 3), flipped)[1].max() == 0
