@@ -184,11 +184,11 @@ void main() {
     if (conditional && c != FILTER_NONE && a >= 1.0) break;
   }
   vec3 irr = c1 != FILTER_NONE ? (c0 != FILTER_NONE ? mix(i0, i1, a) : i1) : (c0 != FILTER_NONE ? i0 : meanIrradiance);
-  // the history's mean where it knows the point, the filter's estimate filling in what it lacks of
-  // one exact hit, where a sample saw the point (twin: srssis.twin.history.blend)
+  // the history's mean where it knows the point, beside the filter's estimate (historyFilterWeight
+  // exact hits of the newest sample) where a sample saw it (twin: srssis.twin.history.blend)
   vec3 hI;
   float hw = historyLookup(vWorldPosition, n, hI);
-  float own = c1 != FILTER_NONE || c0 != FILTER_NONE ? historyFilterWeight * max(historySpp - hw, 0.0) : 0.0;
+  float own = c1 != FILTER_NONE || c0 != FILTER_NONE ? historyFilterWeight * historySpp : 0.0;
   if (hw > 0.0) irr = (hI * hw + irr * own) / (hw + own);
 
   // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not

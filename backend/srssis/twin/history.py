@@ -9,8 +9,8 @@ depth and normal agree. The history adds it to what it had for the same point (`
 projected into the camera the history was written at, the nearest texel, kept where depth and
 normal agree), a weighted mean whose weight is capped at `max_weight` hits of the newest sample's
 paths. A sample that refines the last one (its view, more paths) replaces it instead. Every frame
-then mixes the history with the joint bilateral estimate (`blend`), which fills in what the
-history lacks of one exact hit (nothing where no sample saw the point).
+then mixes the history with the joint bilateral estimate (`blend`), which counts for
+`filter_weight` exact hits of the newest sample (nothing where no sample saw the point).
 
 At rest with jittered samples (the texel grid moved by a k × k Halton sequence of display-pixel
 steps), every pixel gets one exact hit per cycle: after k² samples the image holds full-resolution
@@ -117,15 +117,15 @@ def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, samp
 def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarray, supported: np.ndarray, spp: float,
           s: dict | None = None) -> np.ndarray:
     """A frame's irradiance (H, W, 3): the history's mean where it has weight w, mixed with the
-    joint bilateral estimate `irradiance` of the newest sample (`spp` paths), which fills in what
-    the history lacks of one exact hit of it: it counts for filter_weight · max(spp − w, 0) where
-    `supported` (a sample saw the point), and not at all elsewhere. At rest after a jitter cycle
-    (w ≥ spp everywhere) the history alone shows."""
+    joint bilateral estimate `irradiance` of the newest sample (`spp` paths), which counts for
+    filter_weight · spp where `supported` (a sample saw the point), and not at all elsewhere: the
+    filter's estimate averages several texels (less noise), the history's holds each pixel's own
+    point (no blur), and at rest after a jitter cycle (w ≈ spp) they share the pixel."""
     s = s or settings()
     pos = view.position.reshape(-1, 3).astype(np.float64)
     nrm = view.normal.reshape(-1, 3).astype(np.float64)
     hist, hist_w = lookup(history, pos, nrm, s)
-    own = np.where(supported.ravel(), s["filter_weight"] * np.maximum(spp - hist_w, 0.0), 0.0)
+    own = np.where(supported.ravel(), s["filter_weight"] * spp, 0.0)
     flat = irradiance.reshape(-1, 3)
     mixed = np.where((hist_w > 0)[:, None], (hist * hist_w[:, None] + flat * own[:, None]) / np.maximum(hist_w + own, 1e-12)[:, None], flat)
     return mixed.reshape(irradiance.shape)

@@ -53,8 +53,12 @@ def test_a_resting_jitter_cycle_converges_to_the_full_resolution_field():
     for offset in jitter.sequence(K):
         state = history.update(state, view, camera, _sample(camera.with_jitter(offset)), K, spp=4)
     assert (state.weight > 0.95 * 4).mean() > 0.99  # one exact hit on every pixel
-    mean = history.blend(state, view, np.zeros_like(truth), np.ones((H, W), bool), spp=4)
-    assert np.abs(mean - truth).max(-1).mean() < 1e-3
+    alone = history.blend(state, view, np.zeros_like(truth), np.zeros((H, W), bool), spp=4)  # no sample saw it: the history alone
+    assert np.abs(alone - truth).max(-1).mean() < 1e-3
+    blur = np.full_like(truth, 0.9)  # a filter's estimate, counting filter_weight exact hits beside the history's
+    mixed = history.blend(state, view, blur, np.ones((H, W), bool), spp=4)
+    share = history.settings()["filter_weight"] * 4 / (state.weight + history.settings()["filter_weight"] * 4)
+    np.testing.assert_allclose(mixed, truth + share[..., None] * (blur - truth), atol=2e-3)
     one = history.update(None, view, camera, _sample(camera), K, spp=4)
     assert (one.weight > 0).mean() < 0.5  # an unjittered sample at x4 lands on no pixel centre but near some
 
