@@ -20,7 +20,7 @@ Methods, per magnification s (sample w/s × h/s):
 - srssis jittered ×k² (history): a resting view's k × k cycle of jittered samples
   (srssis.render.jitter), each at the same spp through the codec, taken in by the history one by
   one at the view's camera, as a resting live session sends them: as many paths in all as native
-  (up to ×4: MAX_JITTERED_SCALE).
+  (at ×2 and ×4: JITTERED_SCALES).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ CEILING_MARGIN_DB = 6.0  # a reference's ceiling stands this far above the best 
 
 NO_MSAA, DIRECT = "srssis (no MSAA)", "srssis (direct estimate)"  # and SRSSIS, NATIVE, DENOISED (rows)
 NO_HISTORY, JITTERED = "srssis (no history)", "srssis jittered ×k² (history)"
-MAX_JITTERED_SCALE = 4  # k² samples per view: 36 at ×6 would double a quick bench's browser time
+JITTERED_SCALES = (2, 4)  # the goals' magnifications: k² samples per view (36 at ×6 would double a quick bench's browser time)
 BILINEAR, BICUBIC, EASU = "bilinear irradiance", "bicubic radiance", "FSR 1 EASU radiance"
 
 
@@ -196,7 +196,7 @@ def magnified_case(page, sampler: Sampler, view: View, scale: float, spp: int, s
     colour, _ = bilinear_irradiance(view_buffers(page), sample_frame(sample, received, mapping), background=view.background)
     case.images[BILINEAR] = np.flipud(display_float(colour))
     case.bytes_per_frame.update({SRSSIS: size, NO_MSAA: size, BILINEAR: size, NO_HISTORY: size})
-    if 1 < scale <= MAX_JITTERED_SCALE:
+    if scale in JITTERED_SCALES:
         case.images[JITTERED], case.bytes_per_frame[JITTERED] = jittered_case(page, sampler, view, camera, w, h, scale, spp, seed, codec_name)
     message, _, _, size = streamed_sample(denoised(sample), view.scene, codec_name)
     case.images[DENOISED] = show_samples(page, view.scene, [message], msaa=True)
