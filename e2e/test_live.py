@@ -282,7 +282,7 @@ def test_a_frame_without_its_metadata_is_dropped_not_mismatched(page, server):
 
 
 def test_the_client_ignores_messages_outside_the_protocol(page, server):
-    _connect(page, server, maxspp=16)
+    _connect(page, server, maxspp=16, jitter=0)  # one grid: at 16 spp the view is quiet (no newer sample comes)
     _wait(page, lambda s: s["spp"] >= 16, what="a resting, converged view")
     before = page.evaluate("() => window.srssis.app.samples.newer.meta")
     for text in ["nonsense", '{"type": "frame", "seq": 999}', '{"type": "teleport"}', '{"type": "frame", "meta": {}}']:

@@ -30,7 +30,7 @@ def test_with_no_worker_a_session_says_so_and_resumes_when_one_returns(make_samp
     monkeypatch.setattr(live, "NO_WORKERS_RETRY_S", 0.05)
 
     async def scenario():
-        _, session, peer = await _open(FlakyService(make_sample, gone=2), max_spp=4)
+        _, session, peer = await _open(FlakyService(make_sample, gone=2), max_spp=4, jitter=False)  # one grid: one frame, then quiet
         peer.on_message(POSE)
         await _until(lambda: len(peer.messages("frame")) == 1)
         errors = [m["message"] for m in peer.messages("error")]
