@@ -3,6 +3,7 @@
 full-resolution irradiance of the display pixels' own points."""
 
 import base64
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -14,6 +15,7 @@ from srssis.render import jitter
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
 from srssis.scene.gltf import load_gltf
+from srssis.serve.session.scheduler import SHOWN_WAIT_S
 from srssis.twin import history as twin
 from srssis.twin.superres import NONE, Params, SampleFrame, ViewBuffers, blend_samples, filter_sample, oct_decode
 
@@ -169,3 +171,38 @@ def test_a_refinement_replaces_the_sample_it_refines(page, server, scene):
     truth = 1.25 * _stripes(view.position.astype(np.float64))
     assert np.median(np.abs(ours.irradiance - alone.irradiance).max(-1)[hits]) < 0.01
     assert np.median(np.abs(both.irradiance - truth).max(-1)[hits]) > np.median(np.abs(ours.irradiance - truth).max(-1)[hits])
+
+
+def test_a_live_resting_view_gets_every_jitter_grid_into_the_history(page, server):
+    """The page's video skips frames it cannot keep up with (here: a main thread kept busy while
+    the cycle streams); the server sends again every grid's frame that no `shown` message answered
+    (scheduler.py), so at rest every display pixel has its own grid's exact hit. Without the
+    resends about half the pixels of this view had none: a dotted pattern that never went."""
+    max_spp = 8
+    open_client(page, server, scene="cornell", width=96, height=72, scale=4, maxspp=max_spp)
+    page.evaluate("() => window.srssis.connect()")
+    deadline = time.monotonic() + 120
+    while page.evaluate("() => window.srssis.stats.samplesReceived") < 1:
+        assert time.monotonic() < deadline, "no first frame"
+        time.sleep(0.2)
+    for _ in range(4):  # each call holds the main thread 1.2 s: frames arriving meanwhile are skipped
+        page.evaluate("() => { const t = performance.now(); while (performance.now() - t < 1200); }")
+    last, quiet_since = None, time.monotonic()
+    # quiet: every grid shown, or given up on (frames still come: the last one again as a keyframe)
+    while time.monotonic() - quiet_since < 2 * SHOWN_WAIT_S + 2:
+        assert time.monotonic() < deadline, f"never quiet: {page.evaluate('() => window.srssis.stats')}"
+        received = page.evaluate("() => window.srssis.stats.samplesReceived")
+        if received != last:
+            last, quiet_since = received, time.monotonic()
+        time.sleep(0.3)
+    stats = page.evaluate("() => window.srssis.stats")
+    history = _client_history(page)
+    page.evaluate("() => window.srssis.disconnect()")
+    assert stats["framesSkipped"] > 0, stats  # the video did skip some
+    geometry = history.depth > 0
+    exact = history.weight >= 0.5 * max_spp  # one exact hit of its own grid, not a corner of the unjittered first sample
+    covered = exact[geometry].mean()
+    print(f"skipped {stats['framesSkipped']} of {stats['framesReceived'] + stats['framesSkipped']} frames, "
+          f"{stats['samplesReceived']} samples taken in; "
+          f"{covered:.3f} of the pixels hold their own grid's hit")
+    assert covered > 0.97

@@ -116,6 +116,7 @@ export class App {
 
   // A frame whose own code named its metadata.
   onLiveFrame(texture, message) {
+    this.live?.sendShown(message.seq); // this frame is here (a skipped one goes again)
     const pixel = this.options.mode === 'pixel';
     // the sample shown, sent again (a keyframe the server repeats at rest): nothing new to draw
     if (JSON.stringify(message.meta) === JSON.stringify((pixel ? this.pixelFrame : this.samples.newer)?.meta)) return;

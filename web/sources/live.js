@@ -199,6 +199,14 @@ export class LiveSampleSource {
     return true;
   }
 
+  // Frame seq was applied (shared/protocol.json up.shown): the server sends a jitter grid again
+  // that the video skipped.
+  sendShown(seq) {
+    if (this.channel?.readyState !== 'open') return false;
+    this.channel.send(JSON.stringify({ type: 'shown', seq }));
+    return true;
+  }
+
   send(message) {
     if (this.channel?.readyState === 'open') this.channel.send(typeof message === 'string' ? message : JSON.stringify(message));
   }

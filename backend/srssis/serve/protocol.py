@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, ValidationError
 
 from srssis import conventions
 from srssis.camera import Camera
@@ -50,11 +50,18 @@ class PingMessage(_Message):
     t: float | None = None
 
 
+class ShownMessage(_Message):
+    """The page applied frame `seq` (its sample is in the store and the display history)."""
+
+    type: Literal["shown"]
+    seq: StrictInt = Field(ge=0)
+
+
 class BadMessage(ValueError):
     pass
 
 
-MODELS = {"pose": PoseMessage, "options": OptionsMessage, "ping": PingMessage}
+MODELS = {"pose": PoseMessage, "options": OptionsMessage, "ping": PingMessage, "shown": ShownMessage}
 REASON_MAX_CHARS = 200  # an error reply names what is wrong, never echoes more of the input than this
 
 
@@ -83,7 +90,7 @@ def _decode(raw: str | bytes) -> object:
         raise BadMessage(f"not JSON the server reads ({type(exc).__name__})") from None
 
 
-def parse_up(raw: str | bytes) -> PoseMessage | OptionsMessage | PingMessage:
+def parse_up(raw: str | bytes) -> PoseMessage | OptionsMessage | PingMessage | ShownMessage:
     """A client message, or BadMessage saying in one line what is wrong with it. Nothing else is
     raised, whatever the input: every decode failure is a BadMessage (an `error` reply)."""
     data = _decode(raw)

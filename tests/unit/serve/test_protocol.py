@@ -7,14 +7,15 @@ import pytest
 from srssis import conventions
 from srssis.serve import protocol
 from srssis.camera import Camera
-from srssis.serve.protocol import BadMessage, OptionsMessage, PingMessage, PoseMessage, parse_up
+from srssis.serve.protocol import BadMessage, OptionsMessage, PingMessage, PoseMessage, ShownMessage, parse_up
 
 CAM = Camera.look_at((0, 1, 3), (0, 1, 0)).model_dump()
 
 
 def test_models_cover_the_shared_messages():
     shared = protocol.PROTOCOL["up"]
-    for name, model in (("pose", PoseMessage), ("options", OptionsMessage), ("ping", PingMessage)):
+    assert set(shared) == set(protocol.MODELS)
+    for name, model in protocol.MODELS.items():
         fields = set(model.model_fields)
         assert set(shared[name]["properties"]) == fields, name
         assert set(shared[name]["required"]) == {n for n, f in model.model_fields.items() if f.is_required()}, name
@@ -26,6 +27,7 @@ def test_valid_messages_parse():
     assert parse_up(json.dumps({"type": "pose", "seq": 3, "camera": CAM, "t": 12.5})).seq == 3
     assert parse_up('{"type": "options", "scale": 2}').scale == 2
     assert isinstance(parse_up('{"type": "ping"}'), PingMessage)
+    assert parse_up('{"type": "shown", "seq": 7}') == ShownMessage(type="shown", seq=7)
 
 
 @pytest.mark.parametrize(
@@ -39,6 +41,10 @@ def test_valid_messages_parse():
         ('{"type": "pose", "seq": 1, "camera": ' + json.dumps(CAM).replace("60.0", "NaN") + "}", "camera"),
         ('{"type": "options", "scale": 1e9}', "scale"),
         ('{"type": "options", "extra": 1}', "extra"),
+        ('{"type": "shown"}', "seq"),
+        ('{"type": "shown", "seq": -3}', "seq"),
+        ('{"type": "shown", "seq": "7"}', "seq"),
+        ('{"type": "shown", "seq": 1.5}', "seq"),
         ("x" * 70000, "exceeds"),
         (b"\x00\x01", "binary"),
     ],

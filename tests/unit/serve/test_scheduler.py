@@ -7,10 +7,10 @@ import pytest
 
 from srssis.camera import Camera
 from srssis.render import jitter
-from srssis.serve.protocol import OptionsMessage, PingMessage, PoseMessage
+from srssis.serve.protocol import OptionsMessage, PingMessage, PoseMessage, ShownMessage
 from srssis.serve.session.options import SessionOptions
 from srssis.serve.session.cost import CostMemory, RenderCost
-from srssis.serve.session.scheduler import FIRST_SPP, MOVING_SPP_RANGE, Render, Resend, Scheduler
+from srssis.serve.session.scheduler import FIRST_SPP, MAX_RESENDS, MOVING_SPP_RANGE, SHOWN_WAIT_S, Render, Resend, Scheduler
 
 W, H, SCALE = 192, 144, 4
 PIXELS = (W // SCALE) * (H // SCALE)
@@ -25,13 +25,13 @@ def _pose(seq: int, x: float = 0.0) -> PoseMessage:
     return PoseMessage(type="pose", seq=seq, camera=Camera.look_at((x, 1, 3), (0, 1, 0)))
 
 
-def _render(scheduler: Scheduler, step: Render, ms_per_path: float = 1e-3):
+def _render(scheduler: Scheduler, step: Render, ms_per_path: float = 1e-3, seq: int | None = None):
     """What the session does with a Render step: the sample it gets (spp added up), the measured
-    cost, and the sample sent."""
+    cost, and the sample sent (in frame `seq`)."""
     spp = step.spp + (step.previous.spp if step.previous is not None else 0)
     sample = SimpleNamespace(camera=step.camera, width=step.width, height=step.height, spp=spp)
     scheduler.measured(ms_per_path * step.spp * step.width * step.height, step.spp, step.width * step.height)
-    scheduler.sent(sample)
+    scheduler.sent(sample, step, seq=seq)
     return sample
 
 
@@ -107,6 +107,79 @@ def test_a_resting_view_is_refined_in_a_cycle_of_jittered_grids(scale):
     scheduler.receive(_pose(1, x=0.5))  # a new pose: one fresh, unjittered sample
     step = scheduler.next()
     assert step.previous is None and not step.camera.jittered and scheduler.grids == {}
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def _rest_through_the_cycle(scheduler, clock):
+    """Renders a resting view's cycle to max_spp, one frame per step; the frames' seqs by grid."""
+    scheduler.receive(_pose(0))
+    scheduler.measured(1.0, 64, PIXELS)  # cheap: every grid in one render
+    seqs, seq = {}, 0
+    while isinstance(step := scheduler.next(), Render):
+        sample = _render(scheduler, step, ms_per_path=1e-6, seq=seq)
+        seqs[tuple(sample.camera.jitter)] = seq
+        seq, clock.t = seq + 1, clock.t + 0.1
+    return seqs, step, seq
+
+
+def test_a_grid_whose_frame_the_page_did_not_show_goes_again():
+    """The page's video skips frames it cannot keep up with; at rest a skipped grid would leave its
+    display pixels out of the history. Once the cycle is done, every grid's last frame that no
+    shown message answered within SHOWN_WAIT_S goes again (oldest first), at most MAX_RESENDS times."""
+    clock = _Clock()
+    scheduler = Scheduler(_options(max_spp=16, scale=2, jitter=True), clock=clock)
+    seqs, step, seq = _rest_through_the_cycle(scheduler, clock)
+    cycle = jitter.sequence(2)
+    assert step is None and set(cycle) <= set(seqs)  # done rendering: quiet, as a page that never says expects
+    scheduler.receive(ShownMessage(type="shown", seq=seqs[cycle[0]]))  # the page shows one...
+    skipped = [g for g in cycle[1:] if g != cycle[2]]
+    scheduler.receive(ShownMessage(type="shown", seq=seqs[cycle[2]]))  # ...and another; two were skipped
+    assert scheduler.next() is None and 0 < scheduler.wake_in() <= SHOWN_WAIT_S  # not yet: they may be on their way
+    clock.t += SHOWN_WAIT_S
+    assert scheduler.wake_in() == 0.0
+
+    def sent_again(grid):
+        nonlocal seq
+        step = scheduler.next()
+        assert isinstance(step, Resend) and tuple(step.sample.camera.jitter) == grid
+        scheduler.sent(step.sample, step, seq=seq)
+        seq += 1
+
+    sent_again(skipped[0])  # the longest waiting first
+    assert scheduler.next() is None and scheduler.wake_in() == pytest.approx(SHOWN_WAIT_S)  # awaited before the next goes
+    assert scheduler.receive(ShownMessage(type="shown", seq=seq - 1)) is True  # it came: the next goes now
+    sent_again(skipped[1])
+    for _ in range(MAX_RESENDS - 1):  # this one never comes: it goes again MAX_RESENDS times in all, no more
+        clock.t += SHOWN_WAIT_S
+        sent_again(skipped[1])
+    clock.t += SHOWN_WAIT_S
+    assert scheduler.next() is None and scheduler.wake_in() is None
+
+
+def test_a_page_that_never_says_what_it_showed_gets_each_frame_once():
+    clock = _Clock()
+    scheduler = Scheduler(_options(max_spp=16, scale=2, jitter=True), clock=clock)
+    _, step, _ = _rest_through_the_cycle(scheduler, clock)
+    clock.t += 10 * SHOWN_WAIT_S
+    assert step is None and scheduler.next() is None and scheduler.wake_in() is None
+
+
+def test_a_new_view_forgets_the_unshown_grids():
+    clock = _Clock()
+    scheduler = Scheduler(_options(max_spp=16, scale=2, jitter=True), clock=clock)
+    _, _, seq = _rest_through_the_cycle(scheduler, clock)
+    scheduler.receive(ShownMessage(type="shown", seq=seq + 100))  # a seq never sent: nothing shown
+    scheduler.receive(_pose(1, x=0.5))
+    clock.t += SHOWN_WAIT_S
+    step = scheduler.next()
+    assert isinstance(step, Render) and step.previous is None and scheduler.unshown == {}
 
 
 def test_jitter_off_and_pixel_mode_refine_one_grid():
@@ -251,14 +324,6 @@ def test_busy_workers_lower_the_rate_a_session_is_told_it_gets():
     shares[0] = 0.25  # the workers shared among 4 sessions: 1 spp every 400 ms
     assert scheduler.affordable_rate(PIXELS) == pytest.approx(2.5)
     assert scheduler.budget_spp(PIXELS) == MOVING_SPP_RANGE[0]
-
-
-class _Clock:
-    def __init__(self):
-        self.t = 100.0
-
-    def __call__(self):
-        return self.t
 
 
 def _moving_pose(seq: int, t_ms: float) -> PoseMessage:

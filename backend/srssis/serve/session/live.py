@@ -147,8 +147,9 @@ class LiveSession:
                     self.keyframe_requested = False
                     self.video.force_keyframe()
                 step = self.scheduler.next(keyframe_due=self.video.keyframe_due)
-                if step is None:
-                    continue  # converged: quiet until the pose or the options change
+                if step is None:  # converged: quiet until the pose or the options change,
+                    self._wake_after(self.scheduler.wake_in())  # or a grid's unshown frame is due again
+                    continue
                 try:
                     sample = await self._render(step) if isinstance(step, Render) else step.sample
                 except NoWorkers as exc:  # every render worker is gone: say so, and try again shortly
@@ -159,7 +160,7 @@ class LiveSession:
                     continue
                 if self.closed:
                     continue
-                self.scheduler.sent(sample, step)
+                self.scheduler.sent(sample, step, seq=self.video.seq)
                 self.history = History.of(sample) if self._accumulating else None
                 # a resend's metadata is its first sending's: the page sees the same sample again
                 if isinstance(step, Render) or self._sent_meta is None:
@@ -179,6 +180,10 @@ class LiveSession:
             log.exception("session %s failed", self.id)
             self._reject("the server's sampler failed for this session")
             await self.close()
+
+    def _wake_after(self, seconds: float | None) -> None:
+        if seconds is not None and not self.closed:
+            asyncio.get_running_loop().call_later(seconds, self._wake.set)
 
     async def _render(self, step: Render):
         """One render on the shared render thread(s), in the service's turn (live first, sessions

@@ -25,6 +25,12 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   full-resolution irradiance. It has converged once every grid of the cycle has `max_spp`: as
   many paths as native pixel streaming at `max_spp`. A grid's first sample is not accumulated
   onto another grid's (the reprojection would blur what the jitter resolves).
+- A page that says which frames it applied (`shown` messages) gets, once every grid has
+  `max_spp`, each grid's last frame again that it has not shown within `SHOWN_WAIT_S`, up to
+  `MAX_RESENDS` times a grid: a video that skips a frame the page could not keep up with would
+  otherwise leave that grid's display pixels out of the history for good (a dotted pattern at
+  rest, measured on SwiftShader: 11 of 22 frames of a cheap 80 x 60 cycle skipped). A page that
+  never says is sent each frame once, as before.
 - With `predict` "linear" (the default), a new view is rendered where the camera will be when
   its sample is shown (srssis.predict): the last poses extrapolated by the time since the latest
   arrived, the render time and one sample interval. A camera that sent no pose for `predict.MAX_GAP_MS` has
@@ -44,12 +50,14 @@ from srssis.predict import PosePredictor
 from srssis.render import jitter
 from srssis.render.shapes import sample_camera
 from srssis.serve.session.cost import RenderCost
-from srssis.serve.protocol import OptionsMessage, PoseMessage
+from srssis.serve.protocol import OptionsMessage, PoseMessage, ShownMessage
 
 MOVING_SPP_RANGE = (1, 64)
 FIRST_SPP = 4  # before the first render has been measured
 CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate", "predict", "jitter")
 NO_JITTER = (0.0, 0.0)
+SHOWN_WAIT_S = 2.0  # a grid's frame not shown this long after it went is sent again (the page's latency is ~1 s here)
+MAX_RESENDS = 3  # a grid's frame sent again at most this often per view: a page that never shows one costs little
 
 
 @dataclass(frozen=True)
@@ -68,7 +76,8 @@ class Render:
 
 @dataclass(frozen=True)
 class Resend:
-    """At rest, but the next video frame must be a keyframe: send the last sample again."""
+    """At rest, send a sample again: the last one when the next video frame must be a keyframe,
+    or a jitter grid's that the page has not shown."""
 
     pose: PoseMessage
     sample: object
@@ -89,6 +98,9 @@ class Scheduler:
         self.pose: PoseMessage | None = None
         self.sample = None  # the last sample sent (camera, width, height, spp)
         self.grids: dict[tuple[float, float], object] = {}  # the resting view's last sample of each jitter grid
+        self.unshown: dict[tuple[float, float], tuple[int, float]] = {}  # grid: (its last frame's seq, when it went)
+        self.resends: dict[tuple[float, float], int] = {}  # grid: times its last frame was sent again
+        self.shows = False  # the page says which frames it applied (shown messages)
         self.cost = RenderCost(cost_ms_per_path)
         self.last_render_ms = 0.0
         self.last_spp = 0  # paths per pixel the last render added
@@ -113,6 +125,12 @@ class Scheduler:
             self.sample = None
             self.options_version += 1
             return True
+        if isinstance(message, ShownMessage):
+            self.shows = True
+            shown = [g for g, (seq, _) in self.unshown.items() if seq == message.seq]
+            for grid in shown:
+                del self.unshown[grid]
+            return any(self.resends.get(g, 0) for g in shown)  # a frame sent again came: the next may go now
         return False  # a ping: the client is alive, nothing to render
 
     # --- the cost model ------------------------------------------------------------------------
@@ -171,8 +189,11 @@ class Scheduler:
         same_view = (last is not None and (last.width, last.height) == (width, height)
                      and sample_camera(last.camera.with_jitter(NO_JITTER), width, height) == sample_camera(camera, width, height))
         if not same_view:
-            self.grids = {}
+            self.grids, self.unshown, self.resends = {}, {}, {}
         if same_view and self.converged(last):
+            lost = self._unshown_due()
+            if lost is not None:
+                return Resend(pose, self.grids[lost])
             return Resend(pose, last) if keyframe_due else None
         spp = self.budget_spp(width * height)
         if same_view and self.cycle():
@@ -186,6 +207,33 @@ class Scheduler:
                           options_version=self.options_version)
         return Render(pose, camera, width, height, min(spp, self.options.max_spp), options_version=self.options_version)
 
+    def _waiting(self) -> dict[tuple[float, float], float]:
+        """The cycle's grids whose last frame the page has not shown and may get again: when it went."""
+        if not self.shows:
+            return {}
+        cycle = set(self.cycle())
+        return {g: at for g, (_, at) in self.unshown.items() if g in cycle and self.resends.get(g, 0) < MAX_RESENDS}
+
+    def _next_resend(self) -> tuple[tuple[float, float], float] | None:
+        """The grid whose unshown frame goes again next, and when: SHOWN_WAIT_S after it went, the
+        longest waiting first, one at a time (a frame sent again is awaited before the next goes:
+        a burst of them was skipped again by the page that could not keep up)."""
+        waiting = self._waiting()
+        if not waiting:
+            return None
+        grid = min(waiting, key=waiting.get)
+        awaited = [at for g, (_, at) in self.unshown.items() if self.resends.get(g, 0) and self.clock() - at < SHOWN_WAIT_S]
+        return grid, max([waiting[grid], *awaited]) + SHOWN_WAIT_S
+
+    def _unshown_due(self) -> tuple[float, float] | None:
+        resend = self._next_resend()
+        return resend[0] if resend is not None and self.clock() >= resend[1] else None
+
+    def wake_in(self) -> float | None:
+        """Seconds until a grid's unshown frame is due to go again (next() has it then); None: none waits."""
+        resend = self._next_resend()
+        return max(0.0, resend[1] - self.clock()) if resend is not None else None
+
     def camera_to_render(self, pose: PoseMessage) -> Camera:
         """The pose's camera, or, predicting, where it will be when this frame's sample is shown."""
         since_ms = 1000.0 * (self.clock() - self.pose_arrived)
@@ -195,10 +243,16 @@ class Scheduler:
         horizon = since_ms + self.last_render_ms + 1000.0 / self.options.target_rate
         return (self.predictor.predict(horizon) or exact).with_jitter(NO_JITTER)
 
-    def sent(self, sample, step: Render | Resend | None = None) -> None:
-        """`sample` went out: the next decision refines it (or moves on from it). One rendered for a
-        Render decided before the options last changed is not refined: the view starts afresh."""
+    def sent(self, sample, step: Render | Resend | None = None, seq: int | None = None) -> None:
+        """`sample` went out (in frame `seq`): the next decision refines it (or moves on from it). One
+        rendered for a Render decided before the options last changed is not refined: the view
+        starts afresh."""
         stale = isinstance(step, Render) and step.options_version != self.options_version
         self.sample = None if stale else sample
         if not stale:
-            self.grids[tuple(sample.camera.jitter)] = sample
+            grid = tuple(sample.camera.jitter)
+            self.grids[grid] = sample
+            if seq is not None:
+                self.unshown[grid] = (seq, self.clock())
+            if isinstance(step, Resend):
+                self.resends[grid] = self.resends.get(grid, 0) + 1
