@@ -164,7 +164,8 @@ def test_a_server_without_render_workers_is_said_in_words_until_one_is_back(page
     _screenshot(page, tmp_path, "no-render-workers")
     page.evaluate("() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.1; window.srssis.setCamera(c); }")
     _wait(page, "() => window.srssis.status.notice.includes('worker is back')", 30, "the notice that a worker is back")
-    assert page.evaluate("() => window.srssis.status.state") in ("refining", "converged")
+    # the frame's metadata came first: the status line follows when its video frame is shown
+    _wait(page, "() => ['refining', 'converged'].includes(window.srssis.status.state)", 30, "the status line of frames again")
     page.evaluate("() => window.srssis.disconnect()")
 
 

@@ -9,6 +9,7 @@ from srssis.bench.client import open_client, sample_message
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
 from srssis.scene.gltf import load_gltf
+from srssis.serve.session.scheduler import SHOWN_WAIT_S
 
 SCENE, W, H, SCALE = "cornell", 96, 72, 2
 
@@ -48,13 +49,22 @@ def test_a_resting_page_draws_no_frames(page, server, ui):
 
 
 def test_a_converged_live_session_draws_no_frames(page, server):
-    """Once the session has refined its view to maxSpp it sends nothing new (only the last sample
-    again, as a keyframe, now and then): after the interpolation's last interval the page rests."""
+    """Once the session has refined its view to maxSpp (every jitter grid, each shown) it sends
+    nothing new (only the last sample again, as a keyframe, now and then): after the
+    interpolation's last interval the page rests."""
     open_client(page, server, scene=SCENE, width=W, height=H, scale=SCALE, maxspp=16)
     page.evaluate("() => window.srssis.connect()")
     deadline = time.monotonic() + 90
-    while page.evaluate("() => window.srssis.stats.historySpp") < 16:
+    # every jitter grid at maxSpp (the frame's converged flag; the first grid's 16 spp is not it)
+    while not page.evaluate("() => window.srssis.app.lastFrameMessage?.converged"):
         assert time.monotonic() < deadline, f"not converged: {page.evaluate('() => window.srssis.stats')}"
+        time.sleep(0.3)
+    quiet_since, last = time.monotonic(), None
+    while time.monotonic() - quiet_since < SHOWN_WAIT_S + 2:  # and any grid the video skipped sent again, and shown
+        assert time.monotonic() < deadline, f"never quiet: {page.evaluate('() => window.srssis.stats')}"
+        received = page.evaluate("() => window.srssis.stats.samplesReceived")
+        if received != last:
+            quiet_since, last = time.monotonic(), received
         time.sleep(0.3)
     interval = page.evaluate("() => window.srssis.app.viewStats.sampleInterval") or 0
     time.sleep(min(interval / 1000, 10))  # the interpolation toward the last sample ends

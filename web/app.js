@@ -118,6 +118,9 @@ export class App {
   onLiveFrame(texture, message) {
     this.live?.sendShown(message.seq); // this frame is here (a skipped one goes again)
     const pixel = this.options.mode === 'pixel';
+    // the status first: a repeated frame also says the stream goes on (after a no-workers error, say)
+    this.status.frame(message.meta, this.liveSettings?.maxSpp ?? this.options.maxSpp, message.converged, pixel,
+      this.liveSettings?.targetRate ?? this.options.targetRate);
     // the sample shown, sent again (a keyframe the server repeats at rest): nothing new to draw
     if (JSON.stringify(message.meta) === JSON.stringify((pixel ? this.pixelFrame : this.samples.newer)?.meta)) return;
     const arrival = performance.now();
@@ -125,8 +128,6 @@ export class App {
     if (pixel) this.pixelFrame = { texture, meta: message.meta, arrival };
     const frame = pixel ? { interval } : this.pipeline.pushTexture(texture, message.meta);
     this.viewStats.liveFrame(message, frame?.interval);
-    this.status.frame(message.meta, this.liveSettings?.maxSpp ?? this.options.maxSpp, message.converged, pixel,
-      this.liveSettings?.targetRate ?? this.options.targetRate);
     this.lastFrameMessage = message;
     this.dirty = true;
     this.requestFrame();

@@ -163,6 +163,19 @@ def test_a_grid_whose_frame_the_page_did_not_show_goes_again():
     assert scheduler.next() is None and scheduler.wake_in() is None
 
 
+def test_a_slow_page_is_given_longer_before_a_frame_goes_again():
+    clock = _Clock()
+    scheduler = Scheduler(_options(max_spp=16, scale=2, jitter=True), clock=clock)
+    seqs, _, _ = _rest_through_the_cycle(scheduler, clock)
+    cycle = jitter.sequence(2)
+    clock.t += 3.0  # the page shows the first grid's frame 3 s or more after it went
+    scheduler.receive(ShownMessage(type="shown", seq=seqs[cycle[0]]))
+    assert scheduler.shown_wait_s == pytest.approx(2 * (clock.t - 100.1))  # twice its delay
+    assert scheduler.next() is None and scheduler.wake_in() > 2.0  # the others may still be on their way
+    clock.t += 100.0
+    assert scheduler.shown_wait_s <= 10.0 and isinstance(scheduler.next(), Resend)
+
+
 def test_a_page_that_never_says_what_it_showed_gets_each_frame_once():
     clock = _Clock()
     scheduler = Scheduler(_options(max_spp=16, scale=2, jitter=True), clock=clock)

@@ -26,8 +26,8 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   many paths as native pixel streaming at `max_spp`. A grid's first sample is not accumulated
   onto another grid's (the reprojection would blur what the jitter resolves).
 - A page that says which frames it applied (`shown` messages) gets, once every grid has
-  `max_spp`, each grid's last frame again that it has not shown within `SHOWN_WAIT_S`, up to
-  `MAX_RESENDS` times a grid: a video that skips a frame the page could not keep up with would
+  `max_spp`, each grid's last frame again that it has not shown within `SHOWN_WAIT_S` (or twice
+  the longest delay it took lately), one at a time, up to `MAX_RESENDS` times a grid: a video that skips a frame the page could not keep up with would
   otherwise leave that grid's display pixels out of the history for good (a dotted pattern at
   rest, measured on SwiftShader: 11 of 22 frames of a cheap 80 x 60 cycle skipped). A page that
   never says is sent each frame once, as before.
@@ -40,6 +40,7 @@ render next, at what spp, whether to refine the last sample or start afresh, and
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass
 from typing import Callable
 
@@ -56,7 +57,8 @@ MOVING_SPP_RANGE = (1, 64)
 FIRST_SPP = 4  # before the first render has been measured
 CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate", "predict", "jitter")
 NO_JITTER = (0.0, 0.0)
-SHOWN_WAIT_S = 2.0  # a grid's frame not shown this long after it went is sent again (the page's latency is ~1 s here)
+SHOWN_WAIT_S = 2.0  # a grid's frame not shown this long after it went is sent again (the page's latency is ~1 s here),
+SHOWN_WAIT_MAX_S = 10.0  # or twice the longest delay the page took to show one lately, up to this
 MAX_RESENDS = 3  # a grid's frame sent again at most this often per view: a page that never shows one costs little
 
 
@@ -101,6 +103,7 @@ class Scheduler:
         self.unshown: dict[tuple[float, float], tuple[int, float]] = {}  # grid: (its last frame's seq, when it went)
         self.resends: dict[tuple[float, float], int] = {}  # grid: times its last frame was sent again
         self.shows = False  # the page says which frames it applied (shown messages)
+        self.shown_delays: deque[float] = deque(maxlen=8)  # seconds from sending to the page's shown, lately
         self.cost = RenderCost(cost_ms_per_path)
         self.last_render_ms = 0.0
         self.last_spp = 0  # paths per pixel the last render added
@@ -129,7 +132,7 @@ class Scheduler:
             self.shows = True
             shown = [g for g, (seq, _) in self.unshown.items() if seq == message.seq]
             for grid in shown:
-                del self.unshown[grid]
+                self.shown_delays.append(self.clock() - self.unshown.pop(grid)[1])
             return any(self.resends.get(g, 0) for g in shown)  # a frame sent again came: the next may go now
         return False  # a ping: the client is alive, nothing to render
 
@@ -214,6 +217,11 @@ class Scheduler:
         cycle = set(self.cycle())
         return {g: at for g, (_, at) in self.unshown.items() if g in cycle and self.resends.get(g, 0) < MAX_RESENDS}
 
+    @property
+    def shown_wait_s(self) -> float:
+        """How long a frame may take to be shown before it goes again: a loaded page takes longer."""
+        return min(max(SHOWN_WAIT_S, 2 * max(self.shown_delays, default=0.0)), SHOWN_WAIT_MAX_S)
+
     def _next_resend(self) -> tuple[tuple[float, float], float] | None:
         """The grid whose unshown frame goes again next, and when: SHOWN_WAIT_S after it went, the
         longest waiting first, one at a time (a frame sent again is awaited before the next goes:
@@ -222,8 +230,9 @@ class Scheduler:
         if not waiting:
             return None
         grid = min(waiting, key=waiting.get)
-        awaited = [at for g, (_, at) in self.unshown.items() if self.resends.get(g, 0) and self.clock() - at < SHOWN_WAIT_S]
-        return grid, max([waiting[grid], *awaited]) + SHOWN_WAIT_S
+        wait = self.shown_wait_s
+        awaited = [at for g, (_, at) in self.unshown.items() if self.resends.get(g, 0) and self.clock() - at < wait]
+        return grid, max([waiting[grid], *awaited]) + wait
 
     def _unshown_due(self) -> tuple[float, float] | None:
         resend = self._next_resend()
