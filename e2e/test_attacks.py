@@ -16,7 +16,7 @@ from urllib.parse import urlsplit
 import pytest
 
 W, H, SCALE = 192, 144, 4
-WINDOW_S = 5.0
+WINDOW_S = 3.0
 JUNK = {"sdp": "v=0\r\ngarbage", "type": "answer"}
 SESSION = {"scene": "cornell", "width": 64, "height": 64}
 

@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from srssis.bench.client import open_client, read_buffer, read_sample_buffers, sample_message
+from srssis.bench.client import open_client, read_buffer, read_sample_buffers, sample_message, wait_for_quiet
 from srssis.camera import Camera
 from srssis.render import jitter
 from srssis.render.sampler import Sampler
@@ -187,14 +187,7 @@ def test_a_live_resting_view_gets_every_jitter_grid_into_the_history(page, serve
         time.sleep(0.2)
     for _ in range(4):  # each call holds the main thread 1.2 s: frames arriving meanwhile are skipped
         page.evaluate("() => { const t = performance.now(); while (performance.now() - t < 1200); }")
-    last, quiet_since = None, time.monotonic()
-    # quiet: every grid shown, or given up on (frames still come: the last one again as a keyframe)
-    while time.monotonic() - quiet_since < 2 * SHOWN_WAIT_S + 2:
-        assert time.monotonic() < deadline, f"never quiet: {page.evaluate('() => window.srssis.stats')}"
-        received = page.evaluate("() => window.srssis.stats.samplesReceived")
-        if received != last:
-            last, quiet_since = received, time.monotonic()
-        time.sleep(0.3)
+    wait_for_quiet(page, 2 * SHOWN_WAIT_S + 2, timeout=deadline - time.monotonic())  # every grid shown, or given up on
     stats = page.evaluate("() => window.srssis.stats")
     history = _client_history(page)
     page.evaluate("() => window.srssis.disconnect()")

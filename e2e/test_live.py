@@ -13,10 +13,11 @@ from PIL import Image
 
 from srssis.stream import codec, layout
 from stream_bounds import assert_decoded_close
-from srssis.bench.client import floats, read_pixels
+from srssis.bench.client import floats, read_pixels, wait_for_quiet
 from srssis.camera import Camera
 from srssis.scene.gltf import load_gltf
 from srssis.scene import registry
+from srssis.serve.session.scheduler import SHOWN_WAIT_S
 
 W, H, SCALE = 192, 144, 4
 
@@ -129,10 +130,11 @@ def test_a_still_camera_converges_then_the_stream_goes_quiet(page, server):
     stats = _stats(page)
     sent = _state(server, *_owner(page))["frames"]  # the server's count: the page may skip a frame that a newer one overtook
     assert stats["spp"] >= 32 and sent >= 1 + round(SCALE) ** 2  # the first sample, then every grid
+    stats = wait_for_quiet(page, SHOWN_WAIT_S + 2)  # any grid the video skipped goes again, once the cycle is done
     time.sleep(2.0)
-    assert _stats(page)["framesReceived"] == stats["framesReceived"]  # quiet
+    assert _stats(page)["samplesReceived"] == stats["samplesReceived"]  # quiet: the last frame again as a keyframe at most
     page.evaluate("""() => { const c = window.srssis.getCamera(); c.matrixWorld[12] += 0.2; window.srssis.setCamera(c); }""")
-    _wait(page, lambda s: s["framesReceived"] > stats["framesReceived"], what="the stream to resume")
+    _wait(page, lambda s: s["samplesReceived"] > stats["samplesReceived"], what="the stream to resume")
 
 
 def test_four_clients_share_the_server_fairly(browser, server):

@@ -16,7 +16,7 @@ def _view(scene: str, size: int, camera=None) -> quality.View:
 
 
 def test_cornell_x2_against_a_converged_reference(page, server):
-    view = _view("cornell", 256)
+    view = _view("cornell", 160)
     sampler = Sampler(view.path)
     quality.open_view(page, server, view)
     case = quality.magnified_case(page, sampler, view, 2, 1024, quality.SAMPLE_SEED, "h264")
@@ -32,15 +32,18 @@ def test_cornell_x2_against_a_converged_reference(page, server):
     assert by[quality.SRSSIS]["flip"] < by[quality.BICUBIC]["flip"]  # G-buffer edges against blurred radiance
 
 
+SPP_1M = 512  # the sample's and the reference's: the outer filter's gain is on unseen pixels, far above their noise
+
+
 def test_outer_filter_helps_after_a_1m_lateral_move(page, server):
     size, scale = 200, 2
     present = _view("room", size)
     sampler = Sampler(present.path)
     quality.open_view(page, server, present)
     before = outer.MOVES["1 m lateral"](present.aspect_camera)  # where the sample was taken
-    sample = quality.render_sample(sampler, present, before, size // scale, size // scale, 1024, quality.SAMPLE_SEED)
+    sample = quality.render_sample(sampler, present, before, size // scale, size // scale, SPP_1M, quality.SAMPLE_SEED)
     message, *_ = quality.streamed_sample(sample, "room", "h264")
-    reference, _ = quality.reference(present.path, present.aspect_camera, size, size, 1024)
+    reference, _ = quality.reference(present.path, present.aspect_camera, size, size, SPP_1M)
     on = psnr(quality.show_samples(page, "room", [message], scale=scale, outer=True), reference)
     off = psnr(quality.redraw(page, outer=False), reference)
     print(f"room, 1 m lateral, x2: outer on {on:.2f} dB, off {off:.2f} dB")

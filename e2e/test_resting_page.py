@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from srssis.bench.client import open_client, sample_message
+from srssis.bench.client import open_client, sample_message, wait_for_quiet
 from srssis.render.sampler import Sampler
 from srssis.scene import registry
 from srssis.scene.gltf import load_gltf
@@ -59,13 +59,7 @@ def test_a_converged_live_session_draws_no_frames(page, server):
     while not page.evaluate("() => window.srssis.app.lastFrameMessage?.converged"):
         assert time.monotonic() < deadline, f"not converged: {page.evaluate('() => window.srssis.stats')}"
         time.sleep(0.3)
-    quiet_since, last = time.monotonic(), None
-    while time.monotonic() - quiet_since < SHOWN_WAIT_S + 2:  # and any grid the video skipped sent again, and shown
-        assert time.monotonic() < deadline, f"never quiet: {page.evaluate('() => window.srssis.stats')}"
-        received = page.evaluate("() => window.srssis.stats.samplesReceived")
-        if received != last:
-            quiet_since, last = time.monotonic(), received
-        time.sleep(0.3)
+    wait_for_quiet(page, SHOWN_WAIT_S + 2)  # and any grid the video skipped sent again, and shown
     interval = page.evaluate("() => window.srssis.app.viewStats.sampleInterval") or 0
     time.sleep(min(interval / 1000, 10))  # the interpolation toward the last sample ends
     _rests(page, seconds=5.0)  # several of the server's keyframe repeats

@@ -1,5 +1,5 @@
-"""The soak, bounded for CI (about a minute and a half): 4 Chromium clients moving their cameras while a
-fifth opens and closes 30 sessions one after another, against a server process of its own
+"""The soak, bounded for CI (about a minute): 4 Chromium clients moving their cameras while a
+fifth opens and closes 20 sessions one after another, against a server process of its own
 (srssis.bench.soak; `srssis soak --minutes N` runs a longer one by hand, docs/soak.md). After a
 warm-up under the same load, the server must come back to where it was once every session has
 closed: RSS within 20 MB, threads and open files no more, no session listed. Before, 100 cycles
@@ -14,7 +14,7 @@ from srssis.bench.soak import run_soak
 
 FD_JITTER = 2
 MAX_GROWTH_MB = 20.0
-CYCLES = 30  # a leak of the size once seen (1.4 MB a cycle) shows as 42 MB
+CYCLES = 20  # a leak of the size once seen (1.4 MB a cycle) shows as 28 MB
 
 
 @pytest.mark.slow

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import io
+import time
 
 import numpy as np
 from PIL import Image
@@ -16,6 +17,20 @@ def open_client(page, server, scene="cornell", width=160, height=120, **query):
     page.goto(f"{server}/web/index.html?" + "&".join(f"{k}={v}" for k, v in params.items()))
     page.evaluate("() => window.srssis.ready")
     return page
+
+
+def wait_for_quiet(page, seconds: float, timeout: float = 90.0) -> dict:
+    """Waits until the live page has taken in no new sample for `seconds` (a resting view's grids
+    done, and any the video skipped sent again: srssis.serve.session.scheduler); its stats then."""
+    deadline = time.monotonic() + timeout
+    last, since = None, time.monotonic()
+    while time.monotonic() - since < seconds:
+        stats = page.evaluate("() => window.srssis.stats")
+        assert time.monotonic() < deadline, f"never quiet: {stats}"
+        if stats["samplesReceived"] != last:
+            last, since = stats["samplesReceived"], time.monotonic()
+        time.sleep(0.3)
+    return page.evaluate("() => window.srssis.stats")
 
 
 def sample_message(sample, scene: str, encoded: np.ndarray | None = None) -> dict:
