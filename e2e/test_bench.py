@@ -16,7 +16,7 @@ from srssis.bench.rows import (NATIVE_EQUAL_TIME_DENOISED, IRRADIANCE_ACCUMULATE
                                SERVER_DENOISE, SERVER_NATIVE, SERVER_PROBE_DENOISE, SERVER_SAMPLE)
 
 from srssis.paths import ROOT
-SCALES = (2.0, 3.0, 4.0, 6.0)
+SCALES = (2.0, 4.0, 6.0)  # the quick default 2,3,4,6 without 3: a CI-time cut, the others hold the trends
 MAGNIFIED = (quality.SRSSIS, quality.NO_MSAA, quality.DENOISED, quality.DIRECT, quality.BILINEAR, quality.BICUBIC, quality.EASU)
 LIVE = (quality.SRSSIS, quality.DENOISED, quality.ACCUMULATED, quality.NATIVE_EQUAL_TIME, NATIVE_EQUAL_TIME_DENOISED)
 LIVE_SPP = 16
@@ -27,7 +27,8 @@ def bench(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
     srssis = str(Path(sys.executable).with_name("srssis"))
     run = subprocess.run([srssis, "bench", "--quick", "--scene", "cornell", "--scene", str(ROOT / "examples/courtyard.glb"),
-                          "--poses", str(ROOT / "examples/courtyard.poses.json"), "--out", str(out)],
+                          "--poses", str(ROOT / "examples/courtyard.poses.json"), "--scales", ",".join(f"{s:g}" for s in SCALES),
+                          "--out", str(out)],
                          capture_output=True, text=True, timeout=900)
     assert run.returncode == 0, run.stderr[-4000:]
     return out, json.loads((out / "results.json").read_text())

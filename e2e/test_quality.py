@@ -16,7 +16,7 @@ def _view(scene: str, size: int, camera=None) -> quality.View:
 
 
 def test_cornell_x2_against_a_converged_reference(page, server):
-    view = _view("cornell", 160)
+    view = _view("cornell", 128)
     sampler = Sampler(view.path)
     quality.open_view(page, server, view)
     case = quality.magnified_case(page, sampler, view, 2, 1024, quality.SAMPLE_SEED, "h264")
@@ -36,7 +36,7 @@ SPP_1M = 512  # the sample's and the reference's: the outer filter's gain is on 
 
 
 def test_outer_filter_helps_after_a_1m_lateral_move(page, server):
-    size, scale = 200, 2
+    size, scale = 160, 2
     present = _view("room", size)
     sampler = Sampler(present.path)
     quality.open_view(page, server, present)

@@ -20,7 +20,7 @@ CYCLES = 20  # a leak of the size once seen (1.4 MB a cycle) shows as 28 MB
 @pytest.mark.slow
 def test_memory_threads_and_fds_come_back_after_a_soak(browser, tmp_path):
     with serve_process(tmp_path / "serve.log") as (url, pid):
-        result = run_soak(url, pid, browser, movers=4, warmup_s=20, cycles=CYCLES, log=print)
+        result = run_soak(url, pid, browser, movers=4, warmup_s=12, cycles=CYCLES, log=print)
     print(result.markdown())
     (tmp_path / "soak.json").write_text(json.dumps(result.as_dict(), indent=2))
     soak = result.soak

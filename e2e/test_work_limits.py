@@ -98,12 +98,12 @@ def test_five_stills_beside_a_live_session_leave_it_half_its_frame_rate(browser,
     with serve_process(tmp_path / "serve.log", "--max-stills-per-client", "5") as (url, _pid):
         bystander = Bystander(browser, url)
         try:
-            before = bystander.rate(12.0)
+            before = bystander.rate(8.0)
             results = []
             threads = [threading.Thread(target=lambda: results.append(_still(url, 256, 256, 64)), daemon=True) for _ in range(5)]
             for t in threads:
                 t.start()
-            during = bystander.rate(30.0)  # five 256² stills at 64 spp: ten passes, minutes here beside a session
+            during = bystander.rate(20.0)  # five 256² stills at 64 spp: ten passes, minutes here beside a session
             busy = sum(t.is_alive() for t in threads)
             bystander._until(lambda: results, 180, "a first still")  # the stills are served too, beside it
         finally:

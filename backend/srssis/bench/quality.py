@@ -127,10 +127,11 @@ def show_in_turn(page, messages: list[dict], **options) -> np.ndarray:
     page.evaluate("() => window.srssis.clearSamples()")
     if options:
         page.evaluate("(o) => window.srssis.setOptions(o)", options)
-    for message in messages:
+    for message in messages[:-1]:
         page.evaluate("(m) => window.srssis.loadSample(m)", message)
         page.evaluate("() => window.srssis.renderFrame()")
-    return read_pixels(page)[..., :3].astype(np.float64) / 255.0
+    page.evaluate("(m) => window.srssis.loadSample(m)", messages[-1])
+    return redraw(page)
 
 
 def jittered_case(page, sampler: Sampler, view: View, camera: Camera, w: int, h: int, scale: float, spp: int, seed: int,

@@ -55,6 +55,17 @@ def _agrees(depth, normal, expected_depth, point_normal, s: dict) -> np.ndarray:
             & ((normal * point_normal).sum(-1) >= s["normal_cos"]))
 
 
+def _texels_under(camera: Camera, size: tuple[int, int], position: np.ndarray):
+    """Each point's place in an image of `size` seen by `camera`: its continuous texel coordinates
+    (N, 2), the texel it falls in (N, 2), that texel's indices clipped into the image (tx, ty), its
+    view depth, and whether it falls inside the image."""
+    w, h = size
+    u, depth, _, inside = into_sample(camera, size, position)
+    t = np.floor(u).astype(np.int64)
+    inside &= (t[:, 0] >= 0) & (t[:, 0] < w) & (t[:, 1] >= 0) & (t[:, 1] < h)
+    return u, t, (np.clip(t[:, 0], 0, w - 1), np.clip(t[:, 1], 0, h - 1)), depth, inside
+
+
 def lookup(history: HistoryFrame | None, position: np.ndarray, normal: np.ndarray, s: dict | None = None):
     """The history at points (N, 3) with normals (N, 3): (irradiance (N, 3), weight (N,)), weight 0
     where the nearest history texel is off screen, empty, or another surface."""
@@ -62,11 +73,7 @@ def lookup(history: HistoryFrame | None, position: np.ndarray, normal: np.ndarra
     n = len(position)
     if history is None:
         return np.zeros((n, 3)), np.zeros(n)
-    w, h = history.size
-    xy, depth, _, inside = into_sample(history.camera, (w, h), position)
-    t = np.floor(xy).astype(np.int64)
-    inside &= (t[:, 0] >= 0) & (t[:, 0] < w) & (t[:, 1] >= 0) & (t[:, 1] < h)
-    tx, ty = np.clip(t[:, 0], 0, w - 1), np.clip(t[:, 1], 0, h - 1)
+    _, _, (tx, ty), depth, inside = _texels_under(history.camera, history.size, position)
     ok = inside & _agrees(history.depth[ty, tx], history.normal[ty, tx], depth, normal, s) & (history.weight[ty, tx] > 0)
     return np.where(ok[:, None], history.irradiance[ty, tx], 0.0), np.where(ok, history.weight[ty, tx], 0.0)
 
@@ -77,11 +84,7 @@ def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, m
     spp · (1 − d / radius)² (0 beyond) of the point's distance d from the texel's centre, in display
     pixels (texels × magnification), 0 off the sample or where depth or normal disagree."""
     s = s or settings()
-    w, h = sample.size
-    u, d_p, _, inside = into_sample(sample.camera, sample.size, position)
-    t = np.floor(u).astype(np.int64)
-    inside &= (t[:, 0] >= 0) & (t[:, 0] < w) & (t[:, 1] >= 0) & (t[:, 1] < h)
-    tx, ty = np.clip(t[:, 0], 0, w - 1), np.clip(t[:, 1], 0, h - 1)
+    u, t, (tx, ty), d_p, inside = _texels_under(sample.camera, sample.size, position)
     texel = sample.gbuffer[ty, tx]
     ok = inside & _agrees(texel[:, 3], texel[:, :3], d_p, normal, s)
     d = np.linalg.norm((u - (t + 0.5)) * magnification, axis=1)
