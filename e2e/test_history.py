@@ -99,12 +99,18 @@ def test_history_update_and_blend_match_the_twin(page, server, scene):
     params = Params.from_dict(page.evaluate("() => window.srssis.setOptions({})"))
     _, irr, c_new = blend_samples(view_b, frame_a, frame_b, SCALE, params, alpha=1.0)
     _, c_old = filter_sample(view_b, frame_a, SCALE, params)
-    expected = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), newer.spp, s)
+    boost = twin.filter_boost(1, SCALE * SCALE, s)  # the jittered sample: 1 grid of its view's cycle so far
+    expected = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), newer.spp, s, boost)
     shader = read_buffer(page, "irradiance")[..., :3]
     rel = np.abs(shader - expected).max(-1) / np.maximum(expected.max(-1), 1e-3)
     assert (rel[covered] < 1e-2).mean() > 0.995, np.percentile(rel[covered], 99.9)
     moved = np.abs(expected - irr).max(-1) / np.maximum(irr.max(-1), 1e-3)
-    assert (moved[covered] > 0.05).mean() > 0.05  # the history changed the frame where it had hits
+    unboosted = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), newer.spp, s)
+    apart = np.abs(shader - unboosted).max(-1) / np.maximum(unboosted.max(-1), 1e-3)
+    print(f"history moved the frame > 1 % on {(moved[covered] > 0.01).mean():.3f} of the pixels; "
+          f"the shader is > 2 % from the unboosted twin on {(apart[covered] > 0.02).mean():.3f}")
+    assert (moved[covered] > 0.01).mean() > 0.05  # the history changed the frame where it had hits, a little
+    assert (apart[covered] > 0.02).mean() > 0.05  # and the shader counts the incomplete cycle (without, another frame)
 
 
 def _stripes(position: np.ndarray) -> np.ndarray:

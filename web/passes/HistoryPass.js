@@ -13,12 +13,20 @@ function sameView(a, b) {
   return a.width === b.width && a.height === b.height && JSON.stringify(a.camera) === JSON.stringify(b.camera);
 }
 
+// How much more the filter's estimate counts while a resting view's jitter cycle of `cycle` grids
+// has `grids` of them taken in (shared/constants.json history.incomplete_cycle_power). Twin:
+// srssis.twin.history.filter_boost.
+export function filterBoost(grids, cycle, power) {
+  return grids > 0 && grids < cycle ? (cycle / grids) ** power : 1;
+}
+
 export class HistoryPass {
   static shaders = ['superres.vert.glsl', 'history_update.frag.glsl'];
 
   // settings: shared/constants.json "history"
   constructor(shaders, settings) {
     [this.vertexShader, this.fragmentShader] = HistoryPass.shaders.map((n) => shaderSource(shaders, n, HistoryPass));
+    this.settings = settings;
     this.enabled = settings.enabled;
     // read by the SR pass's materials too (history.glsl): the same objects
     this.uniforms = {
@@ -43,6 +51,8 @@ export class HistoryPass {
     this.current = 0;
     this.integrated = null; // the sample frame the history last took in
     this.before = null; // what the history was before it took that frame in (a refinement of it starts there)
+    this.cycleView = null; // the resting view whose jitter grids these are (its camera without the jitter, and size)
+    this.grids = new Set();
   }
 
   // The SR pass's scene (its merged meshes): the same geometry, drawn with the update's materials.
@@ -90,6 +100,25 @@ export class HistoryPass {
     this.uniforms.history.value = this.targets[this.current].texture;
     this.integrated = null;
     this.before = null;
+    this.cycleView = null;
+    this.grids = new Set();
+    this.uniforms.historyFilterWeight.value = this.settings.filter_weight;
+  }
+
+  // Counts the resting view's jitter grids: until every grid of the cycle has come, pixels that
+  // have their grid's exact hit sit beside pixels that do not yet, which showed as a dotted
+  // pattern along edges; the filter's estimate counts for more meanwhile.
+  trackCycle(meta, magnification) {
+    const { jitter, ...camera } = meta.camera;
+    const view = JSON.stringify([camera, meta.width, meta.height]);
+    if (view !== this.cycleView) {
+      this.cycleView = view;
+      this.grids = new Set();
+    }
+    if (jitter && (jitter[0] || jitter[1])) this.grids.add(jitter.join(','));
+    const cells = Math.max(1, Math.round(magnification));
+    const boost = filterBoost(this.grids.size, cells * cells, this.settings.incomplete_cycle_power);
+    this.uniforms.historyFilterWeight.value = this.settings.filter_weight * boost;
   }
 
   setEnabled(on) {
@@ -126,6 +155,7 @@ export class HistoryPass {
     camera.updateMatrixWorld();
     this.setRead({ index: written, on: true, viewProjection: new THREE.Matrix4().multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse), view: camera.matrixWorldInverse.clone() });
     this.uniforms.historySpp.value = frame.meta.spp;
+    this.trackCycle(frame.meta, magnification);
     this.integrated = frame;
   }
 

@@ -10,6 +10,7 @@ every prefix is spread over the texel (as TAA's jitter is), and the cycle covers
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 
@@ -24,8 +25,9 @@ def halton(index: int, base: int) -> float:
 
 
 def cells(k: int) -> int:
-    """The display pixels per texel side the jitter steps over: the magnification, rounded (at least 1)."""
-    return max(1, int(round(k)))
+    """The display pixels per texel side the jitter steps over: the magnification, rounded half up
+    as the page's Math.round does (it counts the cycle's grids: HistoryPass.trackCycle), at least 1."""
+    return max(1, int(math.floor(k + 0.5)))
 
 
 @lru_cache(maxsize=16)

@@ -10,7 +10,8 @@ projected into the camera the history was written at, the nearest texel, kept wh
 normal agree), a weighted mean whose weight is capped at `max_weight` hits of the newest sample's
 paths. A sample that refines the last one (its view, more paths) replaces it instead. Every frame
 then mixes the history with the joint bilateral estimate (`blend`), which counts for
-`filter_weight` exact hits of the newest sample (nothing where no sample saw the point).
+`filter_weight` exact hits of the newest sample (nothing where no sample saw the point), more
+while a resting view's jitter cycle is incomplete (`filter_boost`).
 
 At rest with jittered samples (the texel grid moved by a k × k Halton sequence of display-pixel
 steps), every pixel gets one exact hit per cycle: after k² samples the image holds full-resolution
@@ -117,18 +118,27 @@ def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, samp
     return out
 
 
+def filter_boost(grids: int, cycle: int, s: dict | None = None) -> float:
+    """How much more the filter's estimate counts while a resting view's jitter cycle of `cycle`
+    grids has `grids` of them taken in: (cycle / grids)^power until it is complete, 1 after it
+    and for unjittered samples (grids 0). HistoryPass.filterBoost."""
+    s = s or settings()
+    return (cycle / grids) ** s["incomplete_cycle_power"] if 0 < grids < cycle else 1.0
+
+
 def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarray, supported: np.ndarray, spp: float,
-          s: dict | None = None) -> np.ndarray:
+          s: dict | None = None, boost: float = 1.0) -> np.ndarray:
     """A frame's irradiance (H, W, 3): the history's mean where it has weight w, mixed with the
     joint bilateral estimate `irradiance` of the newest sample (`spp` paths), which counts for
     filter_weight · spp where `supported` (a sample saw the point), and not at all elsewhere: the
     filter's estimate averages several texels (less noise), the history's holds each pixel's own
-    point (no blur), and at rest after a jitter cycle (w ≈ spp) they share the pixel."""
+    point (no blur), and at rest after a jitter cycle (w ≈ spp) they share the pixel. `boost`:
+    filter_boost while the cycle is incomplete."""
     s = s or settings()
     pos = view.position.reshape(-1, 3).astype(np.float64)
     nrm = view.normal.reshape(-1, 3).astype(np.float64)
     hist, hist_w = lookup(history, pos, nrm, s)
-    own = np.where(supported.ravel(), s["filter_weight"] * spp, 0.0)
+    own = np.where(supported.ravel(), s["filter_weight"] * boost * spp, 0.0)
     flat = irradiance.reshape(-1, 3)
     mixed = np.where((hist_w > 0)[:, None], (hist * hist_w[:, None] + flat * own[:, None]) / np.maximum(hist_w + own, 1e-12)[:, None], flat)
     return mixed.reshape(irradiance.shape)

@@ -73,3 +73,18 @@ def test_the_history_follows_a_moved_camera_and_rejects_another_surface():
     assert (w > 0).mean() > 0.02  # the hits the first camera kept, found from the moved one
     flipped = -mv.normal.reshape(-1, 3)  # another surface at the same points
     assert history.lookup(state, mv.position.reshape(-1, 3), flipped)[1].max() == 0
+
+
+def test_the_filter_counts_for_more_until_the_jitter_cycle_is_complete():
+    s = {**history.settings(), "incomplete_cycle_power": 2}
+    assert [history.filter_boost(n, 16, s) for n in (0, 1, 4, 8, 15, 16, 17)] == [1.0, 256.0, 16.0, 4.0, (16 / 15) ** 2, 1.0, 1.0]
+    assert jitter.cells(2.5) == 3 and jitter.cells(1.4) == 1  # rounded half up, as the page counts the cycle (Math.round)
+    # one pixel with its exact hit (weight = spp) beside the filter's estimate: mostly the filter while 1 of 4 grids has come
+    view = ViewBuffers(np.zeros((1, 1, 3)), np.array([[[0.0, 0.0, 1.0]]]), np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.ones((1, 1), bool))
+    frame = history.HistoryFrame(Camera.look_at((0, 0, 3), (0, 0, 0)), np.array([[3.0]]), np.array([[[0.0, 0.0, 1.0]]]),
+                                 np.array([[[1.0, 1.0, 1.0]]]), np.array([[8.0]]))
+    filtered = np.zeros((1, 1, 3))
+    early = history.blend(frame, view, filtered, np.ones((1, 1), bool), 8.0, s, boost=history.filter_boost(1, 4, s))
+    done = history.blend(frame, view, filtered, np.ones((1, 1), bool), 8.0, s, boost=history.filter_boost(4, 4, s))
+    np.testing.assert_allclose(early[0, 0], 1.0 / (1.0 + 16.0 * s["filter_weight"]))
+    np.testing.assert_allclose(done[0, 0], 1.0 / (1.0 + s["filter_weight"]))
