@@ -1,5 +1,5 @@
 """`srssis bench --quick` as a user runs it: on a built-in scene and on a glTF given on the command
-line with its own poses file, every table measured with the real parts (Mitsuba, H.264, Chromium,
+line with its own poses file, every table but motion (e2e/test_bench_motion.py) measured with the real parts (Mitsuba, H.264, Chromium,
 WebRTC on loopback), written as a report."""
 
 import json
@@ -16,6 +16,7 @@ from srssis.bench.rows import (NATIVE_EQUAL_TIME_DENOISED, IRRADIANCE_ACCUMULATE
                                SERVER_DENOISE, SERVER_NATIVE, SERVER_PROBE_DENOISE, SERVER_SAMPLE)
 
 from srssis.paths import ROOT
+TABLES = ("quality", "albedo", "outer", "streams", "client", "latency", "flicker")  # every one but motion: e2e/test_bench_motion.py
 SCALES = (2.0, 4.0, 6.0)  # the quick default 2,3,4,6 without 3: a CI-time cut, the others hold the trends
 MAGNIFIED = (quality.SRSSIS, quality.NO_MSAA, quality.DENOISED, quality.DIRECT, quality.BILINEAR, quality.BICUBIC, quality.EASU)
 LIVE = (quality.SRSSIS, quality.DENOISED, quality.ACCUMULATED, quality.NATIVE_EQUAL_TIME, NATIVE_EQUAL_TIME_DENOISED)
@@ -28,6 +29,7 @@ def bench(tmp_path_factory):
     srssis = str(Path(sys.executable).with_name("srssis"))
     run = subprocess.run([srssis, "bench", "--quick", "--scene", "cornell", "--scene", str(ROOT / "examples/courtyard.glb"),
                           "--poses", str(ROOT / "examples/courtyard.poses.json"), "--scales", ",".join(f"{s:g}" for s in SCALES),
+                          *(a for t in TABLES for a in ("--table", t)),
                           "--out", str(out)],
                          capture_output=True, text=True, timeout=900)
     assert run.returncode == 0, run.stderr[-4000:]
@@ -177,7 +179,8 @@ def test_report_with_plots_and_grids(bench):
     for title in ("Table 1", "Table 2", "Table 3", "Table 4", "Table 5", "Latency", "Table 1 at the live spp", "Flicker at rest",
                   "Tables 4 and 5 per live variant"):
         assert title in report
-    assert "not measured" not in report
+    assert results["errors"] == [] and not [n for n in results["notes"] if "was not measured" in n], results["errors"]
+    assert report.count("not measured") == 1  # the motion section alone: not asked for here
     for image in results["images"]:
         assert f"]({image['path']})" in report
         with Image.open(out / image["path"]) as grid:

@@ -211,7 +211,8 @@ def test_hostile_messages_are_answered_and_the_session_survives(page, server):
     _wait(page, lambda s: s["framesMatched"] >= 1, what="a frame")
     bad = ["not json", "[]", '{"type": "pose"}', '{"type": "pose", "seq": 1, "camera": {"fov": "wide"}}',
            '{"type": "pose", "seq": 2, "camera": {"matrixWorld": [1,0,0,0,0,1,0,0,0,0,1,0,0,1,3,1], "fov": NaN, "aspect": 1, "near": 0.1, "far": 10}}',
-           '{"type": "options", "scale": 1e9}', '{"type": "teleport"}', "x" * 70000]
+           '{"type": "options", "scale": 1e9}', '{"type": "teleport"}', "x" * 70000, '{"type": "shown", "seq": -1}',
+           '{"type": "shown", "seq": 99999999999}']  # the last one valid: a frame never sent, shown
     for text in bad:
         page.evaluate("(t) => window.srssis.sendRaw(t)", text)
     page.evaluate("() => { for (let i = 0; i < 2000; i++) window.srssis.sendRaw('flood') }")

@@ -29,6 +29,9 @@ HOSTILE = {
     "long type echoed": (json.dumps({"type": "t" * 60000}), "unknown message type"),
     "too long": ("[" + "0," * 40000 + "0]", "exceeds"),
     "not a string at all": (12345, "not part of the protocol"),
+    "shown seq overflows a float": ('{"type": "shown", "seq": 1e400}', "seq"),
+    "shown seq is true": ('{"type": "shown", "seq": true}', "seq"),
+    "shown with a payload": ('{"type": "shown", "seq": 1, "camera": ' + json.dumps(CAM) + "}", "camera"),
 }
 
 
