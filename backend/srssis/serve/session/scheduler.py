@@ -27,10 +27,10 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   onto another grid's (the reprojection would blur what the jitter resolves).
 - A page that says which frames it applied (`shown` messages) gets, once every grid has
   `max_spp`, each grid's last frame again that it has not shown within `SHOWN_WAIT_S` (or twice
-  the longest delay it took lately), one at a time, up to `MAX_RESENDS` times a grid: a video that skips a frame the page could not keep up with would
-  otherwise leave that grid's display pixels out of the history for good (a dotted pattern at
-  rest, measured on SwiftShader: 11 of 22 frames of a cheap 80 x 60 cycle skipped). A page that
-  never says is sent each frame once, as before.
+  the longest delay it took lately), one at a time, up to `MAX_RESENDS` times a grid: a video
+  that skips a frame the page could not keep up with would otherwise leave that grid's display
+  pixels out of the history for good (a dotted pattern at rest, measured on SwiftShader: 11 of
+  22 frames of a cheap 80 x 60 cycle skipped). A page that never says gets each frame once.
 - With `predict` "linear" (the default), a new view is rendered where the camera will be when
   its sample is shown (srssis.predict): the last poses extrapolated by the time since the latest
   arrived, the render time and one sample interval. A camera that sent no pose for `predict.MAX_GAP_MS` has
@@ -57,8 +57,8 @@ MOVING_SPP_RANGE = (1, 64)
 FIRST_SPP = 4  # before the first render has been measured
 CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate", "predict", "jitter")
 NO_JITTER = (0.0, 0.0)
-SHOWN_WAIT_S = 2.0  # a grid's frame not shown this long after it went is sent again (the page's latency is ~1 s here),
-SHOWN_WAIT_MAX_S = 10.0  # or twice the longest delay the page took to show one lately, up to this
+SHOWN_WAIT_S = 2.0  # a grid's frame not shown this long after it went goes again (the page's latency: ~1 s here)...
+SHOWN_WAIT_MAX_S = 10.0  # ... or after twice the longest delay the page took to show one lately, up to this
 MAX_RESENDS = 3  # a grid's frame sent again at most this often per view: a page that never shows one costs little
 
 
