@@ -8,9 +8,14 @@
 import * as THREE from 'three';
 import { shaderSource } from '../shaders.js';
 
+// A sample's view as a key: its camera (jitter included, unless another camera is given) and size.
+function viewKey(meta, camera = meta.camera) {
+  return JSON.stringify([camera, meta.width, meta.height]);
+}
+
 // Whether two samples' metadata describe one view (camera, jitter included, and size).
 function sameView(a, b) {
-  return a.width === b.width && a.height === b.height && JSON.stringify(a.camera) === JSON.stringify(b.camera);
+  return viewKey(a) === viewKey(b);
 }
 
 // How much more the filter's estimate counts while a resting view's jitter cycle of `cycle` grids
@@ -110,7 +115,7 @@ export class HistoryPass {
   // pattern along edges; the filter's estimate counts for more meanwhile.
   trackCycle(meta, magnification) {
     const { jitter, ...camera } = meta.camera;
-    const view = JSON.stringify([camera, meta.width, meta.height]);
+    const view = viewKey(meta, camera);
     if (view !== this.cycleView) {
       this.cycleView = view;
       this.grids = new Set();

@@ -202,9 +202,7 @@ export class LiveSampleSource {
   // Frame seq was applied (shared/protocol.json up.shown): the server sends a jitter grid again
   // that the video skipped.
   sendShown(seq) {
-    if (this.channel?.readyState !== 'open') return false;
-    this.channel.send(JSON.stringify({ type: 'shown', seq }));
-    return true;
+    this.send({ type: 'shown', seq });
   }
 
   send(message) {
