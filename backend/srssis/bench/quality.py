@@ -139,7 +139,7 @@ def jittered_case(page, sampler: Sampler, view: View, camera: Camera, w: int, h:
     """A resting view's jitter cycle at this magnification, shown in turn: (image, mean bytes per frame)."""
     messages, sizes = [], []
     for k, offset in enumerate(jitter.sequence(jitter.cells(scale))):
-        sample = render_sample(sampler, view, camera.with_jitter(offset), w, h, spp, seed + 1 + k)
+        sample = render_sample(sampler, view, camera.with_jitter(offset), w, h, spp, seed + 1 + k, footprint=jitter.footprint(scale))
         message, _, _, size = streamed_sample(sample, view.scene, codec_name)
         messages.append(message)
         sizes.append(size)
@@ -166,12 +166,13 @@ def streamed_radiance(radiance: np.ndarray, codec_name: str) -> tuple[np.ndarray
 
 
 def render_sample(sampler: Sampler, view: View, camera: Camera, width: int, height: int, spp: int, seed: int,
-                  texel_centre: bool | None = None) -> Sample:
+                  texel_centre: bool | None = None, footprint: float = 0.0) -> Sample:
     """`Sampler.render_progressive`, cached on disk like the references (bit-identical either way),
     so a repeated bench run judges the very same samples without rendering them again. Texel-centred
     as the sampler is, unless `texel_centre` says otherwise."""
     centre = sampler.texel_centre if texel_centre is None else texel_centre
-    return reference_sample(view.path, camera, width, height, spp, seed=seed, sampler=sampler, texel_centre=centre)
+    return reference_sample(view.path, camera, width, height, spp, seed=seed, sampler=sampler, texel_centre=centre,
+                            footprint=footprint)
 
 
 def native_case(sampler: Sampler, view: View, spp: int, seed: int, codec_name: str) -> Case:

@@ -110,10 +110,12 @@ class ReferenceSpec:
     seed: int = REFERENCE_SEED
     max_depth: int = DEFAULT_MAX_DEPTH
     texel_centre: bool = False  # a sample frame's texel-centred paths (Sampler); a reference jitters (a pixel average)
+    footprint: float = 0.0  # texel-centred paths spread over this many texels around the centre (Sampler.render)
 
     @classmethod
     def of(cls, scene: str | Path | Scene, camera: Camera | str, width: int, height: int,
-           seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, texel_centre: bool = False) -> "ReferenceSpec":
+           seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, texel_centre: bool = False,
+           footprint: float = 0.0) -> "ReferenceSpec":
         """`scene`: a built-in name, a .glb/.gltf path or a loaded Scene; `camera`: a Camera or the
         name of one of the scene's poses (the scene is then loaded, once, and that Scene rendered)."""
         label = _label(scene)
@@ -122,7 +124,7 @@ class ReferenceSpec:
             camera = scene.pose(camera)
         path = _scene_path(scene)
         return cls(scene if isinstance(scene, Scene) else path, path, label, camera.with_aspect(width / height),
-                   width, height, seed, max_depth, bool(texel_centre))
+                   width, height, seed, max_depth, bool(texel_centre), float(footprint))
 
     def with_seed(self, seed: int) -> "ReferenceSpec":
         return replace(self, seed=seed)
@@ -138,6 +140,8 @@ class ReferenceSpec:
                  "width": self.width, "height": self.height, "seed": self.seed, "max_depth": self.max_depth}
         if self.texel_centre:  # named only when on: the jittered entries cached before it keep their names
             ident["texel_centre"] = centred.VERSION
+        if self.footprint:  # named only when on, as texel_centre
+            ident["footprint"] = self.footprint
         return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:24]
 
     def stem(self, spp: int) -> Path:
@@ -199,7 +203,7 @@ def _state_path(stem: Path) -> Path:
 def _save_state(stem: Path, sample: Sample) -> Path:
     scalars = {"camera": json.dumps(sample.camera.model_dump()), "width": sample.width, "height": sample.height,
                "spp": sample.spp, "seed": sample.seed, "passes": sample.passes, "render_ms": sample.render_ms,
-               "variant": sample.variant, "max_depth": sample.max_depth}
+               "variant": sample.variant, "max_depth": sample.max_depth, "footprint": sample.footprint}
     path = _state_path(stem)
     atomic_write(path, lambda f: np.savez(f, meta=np.array(json.dumps(scalars)),
                                           **{k: getattr(sample, k) for k in _STATE_ARRAYS}))
@@ -288,7 +292,7 @@ def _radiance(spec: ReferenceSpec, spp: int, progress: Progress | None, sampler:
 
     try:
         sample = sampler.render_progressive(spec.camera, spec.width, spec.height, spp, spec.seed, max_depth=spec.max_depth,
-                                            progress=progress, start=start, on_pass=on_pass)
+                                            progress=progress, start=start, on_pass=on_pass, footprint=spec.footprint)
     except BaseException:
         checkpoint()
         raise
@@ -354,8 +358,10 @@ def noise_ceiling(scene: str | Path | Scene, camera: Camera | str, width: int, h
 
 def reference_sample(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
                      seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, progress: Progress | None = None,
-                     sampler: Sampler | Callable[[], Sampler] | None = None, texel_centre: bool = False) -> Sample:
+                     sampler: Sampler | Callable[[], Sampler] | None = None, texel_centre: bool = False,
+                     footprint: float = 0.0) -> Sample:
     """The whole converged Sample behind a reference (radiance, emission, albedo, G-buffer, and so
     its irradiance): a converged *sample frame*, cached like the reference. `texel_centre`: its
-    paths start at texel centres, as a live sample's do (Sampler), instead of jittered."""
-    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth, texel_centre).sample(spp, progress, sampler)
+    paths start at texel centres, as a live sample's do (Sampler), instead of jittered; `footprint`:
+    spread over that many texels around them."""
+    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth, texel_centre, footprint).sample(spp, progress, sampler)

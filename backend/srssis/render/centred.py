@@ -18,8 +18,11 @@ opaque, compile once per shape and integrator).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from srssis import SrssisError
 from srssis.render.shapes import KERNELS, Shape
 from srssis.render.variant import mitsuba
 
@@ -59,9 +62,11 @@ def film_offset(view: Shape):
     return dr.opaque(mi.Float, CENTRE[0] + jx), dr.opaque(mi.Float, CENTRE[1] - jy)
 
 
-def _centre_rays(sensor, view: Shape, per_texel: int):
+def _centre_rays(sensor, view: Shape, per_texel: int, footprint: float = 0.0, seed: int = 0):
     """width × height × per_texel rays, texel-major (the per_texel rays of texel i are i·n .. i·n + n − 1),
-    each through its texel's centre (film row 0 at the top), and their weights."""
+    each through its texel's centre (film row 0 at the top), or, with a `footprint` (texels), through
+    a point drawn uniformly in the footprint × footprint square around it (seeded by `seed`), and
+    their weights."""
     mi = mitsuba()
     import drjit as dr
 
@@ -69,8 +74,23 @@ def _centre_rays(sensor, view: Shape, per_texel: int):
     index = dr.arange(mi.UInt32, width * height * per_texel) // dr.opaque(mi.UInt32, per_texel)  # one kernel for any count
     w = dr.opaque(mi.UInt32, width)
     ox, oy = film_offset(view)
-    film = mi.Point2f((mi.Float(index % w) + ox) / width, (mi.Float(index // w) + oy) / height)
+    x, y = mi.Float(index % w) + ox, mi.Float(index // w) + oy
+    if footprint > 0:
+        u = _independent(footprint_seed(seed), width * height * per_texel).next_2d()
+        size = dr.opaque(mi.Float, footprint)
+        x, y = x + (u.x - 0.5) * size, y + (u.y - 0.5) * size
+    film = mi.Point2f(x / width, y / height)
     return sensor.sample_ray_differential(0.0, 0.5, film, mi.Point2f(0.5, 0.5))
+
+
+def check_footprint(footprint: float) -> None:
+    if not (math.isfinite(footprint) and 0.0 <= footprint <= 1.0):
+        raise SrssisError(f"a footprint is 0 to 1 texels (got {footprint})")
+
+
+def footprint_seed(seed: int) -> int:
+    """The seed of a launch's ray positions in their footprint: apart from its paths' seed."""
+    return chunk_seed(seed ^ 0x5A17F00D, 1)
 
 
 def _independent(seed: int, size: int):
@@ -129,12 +149,48 @@ def radiance(scene, sensor, view: Shape, integrator, spp: int, seed: int, owner=
     return view.crop((total / spp).astype(np.float32))
 
 
+def footprint_buffers(scene, sensor, view: Shape, spp: int, seed: int, radiance_integrator, emission_integrator,
+                      albedo_integrator, footprint: float, owner=None, tag: str = "radiance",
+                      max_rays: int | None = None) -> dict[str, np.ndarray]:
+    """Radiance, emission and albedo, each the mean over the same spp rays per texel, drawn in the
+    footprint × footprint texels around its centre: eq. 4's ratio of these means is the footprint's
+    irradiance, weighted by albedo (a shadow edge inside it averaged, as a film's pixel is; a
+    silhouette inside it mixed in proportion to what each side reflects, as the client's MSAA
+    mixes its albedo). (H, W, 3) float32 each, cropped to the sample, row 0 at the top."""
+    mi = mitsuba()
+    import drjit as dr
+
+    KERNELS.use((owner, f"centred/footprint/{tag}", view.key()))
+    width, height = view.render_width, view.render_height
+    per_launch = spp_per_launch(width * height, spp, max_rays)
+    totals = {name: np.zeros((height, width, 3), np.float64) for name in ("radiance", "emission", "albedo")}
+    done = 0
+    for k in range((spp + per_launch - 1) // per_launch):
+        n = min(per_launch, spp - done)
+        ray, weight = _centre_rays(sensor, view, n, footprint, chunk_seed(seed, k))
+        sampler = _independent(chunk_seed(seed, k), width * height * n)
+        value, _, _ = radiance_integrator.sample(scene, sampler, ray)
+        emission, _, _ = emission_integrator.sample(scene, sampler, ray)
+        _, _, aovs = albedo_integrator.sample(scene, sampler, ray)
+        values = {"radiance": mi.Color3f(value) * weight, "emission": mi.Color3f(emission) * weight,
+                  "albedo": mi.Color3f(aovs[0], aovs[1], aovs[2])}
+        dr.eval(*values.values())
+        for name, v in values.items():
+            totals[name] += _image(dr.block_sum(v, n) if n > 1 else v, width, height)
+        done += n
+    return {name: view.crop((total / spp).astype(np.float32)) for name, total in totals.items()}
+
+
 def render_pass(scene, sensor, view: Shape, spp: int, seed: int, radiance_integrator, emission_integrator,
-                albedo_integrator, owner=None, tag: str = "radiance") -> dict[str, np.ndarray]:
-    """One pass of texel-centred buffers: radiance (spp paths), emission and albedo (exact)."""
+                albedo_integrator, owner=None, tag: str = "radiance", footprint: float = 0.0) -> dict[str, np.ndarray]:
+    """One pass of texel-centred buffers: radiance (spp paths), emission and albedo (exact); with a
+    `footprint` (texels), all three over the same rays spread over it (footprint_buffers)."""
+    if footprint > 0:
+        return footprint_buffers(scene, sensor, view, spp, seed, radiance_integrator, emission_integrator,
+                                 albedo_integrator, footprint, owner, tag)
     buffers = {"radiance": radiance(scene, sensor, view, radiance_integrator, spp, seed, owner, tag)}
     buffers.update(first_hit(scene, sensor, view, emission_integrator, albedo_integrator, owner))
     return buffers
 
 
-__all__ = ["CENTRE", "MAX_RAYS", "VERSION", "chunk_seed", "film_offset", "first_hit", "radiance", "render_pass", "spp_per_launch"]
+__all__ = ["CENTRE", "MAX_RAYS", "VERSION", "check_footprint", "chunk_seed", "film_offset", "first_hit", "footprint_buffers", "footprint_seed", "radiance", "render_pass", "spp_per_launch"]

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
+from srssis import conventions
+
 
 def halton(index: int, base: int) -> float:
     """The index-th (from 1) element of the van der Corput sequence in `base`."""
@@ -43,6 +45,12 @@ def sequence(k: int) -> tuple[tuple[float, float], ...]:
             seen.append(cell)
         i += 1
     return tuple(((a + 0.5) / n - 0.5, (b + 0.5) / n - 0.5) for a, b in seen)
+
+
+def footprint(k: float) -> float:
+    """The texels a jittered grid's texel spreads its paths over at magnification k: the display
+    pixels of constants irradiance.grid_footprint_px, in texels of k × k display pixels (1 / k at 1 px)."""
+    return min(1.0, conventions.constants()["irradiance"]["grid_footprint_px"] / cells(k))
 
 
 def offset(index: int, k: float) -> tuple[float, float]:

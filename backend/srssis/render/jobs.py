@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt
 from srssis import SrssisError, conventions
 from srssis.camera import Camera
 from srssis.render import denoise as denoising
+from srssis.render.centred import check_footprint
 from srssis.render.sampler import DEFAULT_MAX_DEPTH, MAX_DEPTH_RANGE, check_resolution, progressive_plan
 
 DEFAULT_SPP = 16
@@ -86,6 +87,7 @@ class SampleJob:
     seed: int = 0
     max_depth: int = DEFAULT_MAX_DEPTH
     denoise: str = denoising.OFF  # what cleans the finished sample's irradiance (srssis.render.denoise)
+    footprint: float = 0.0  # texels a texel's paths spread over around its centre (Sampler.render): a jittered grid's
 
     @property
     def cost(self) -> int:
@@ -95,6 +97,7 @@ class SampleJob:
         """Raises SrssisError where the shared limits (resolution, spp, cost) are exceeded."""
         check_resolution(self.width, self.height, self.spp)
         denoising.check_method(self.denoise)
+        check_footprint(self.footprint)
         check_cost(self.width, self.height, self.spp, max_cost)
 
 

@@ -15,9 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from srssis import SrssisError
-
-from srssis import conventions
+from srssis import SrssisError, conventions
 from srssis.camera import Camera, sensor_dict, update_sensor
 from srssis.scene.gltf import Scene, load_gltf
 from srssis.scene.to_mitsuba import to_mitsuba
@@ -146,6 +144,7 @@ class Sample:
     max_depth: int = DEFAULT_MAX_DEPTH  # the radiance integrator's path length limit
     prior: Prior | None = None  # an earlier view's accumulated irradiance, reprojected (accumulate.py)
     denoiser: str = denoise.OFF  # what cleans the irradiance before it is mapped (denoise.py)
+    footprint: float = 0.0  # texels a texel's paths are spread over around its centre (0: all from it)
 
     @property
     def hit(self) -> np.ndarray:
@@ -327,37 +326,43 @@ class Sampler:
         normal *= np.where((normal * direction).sum(-1, keepdims=True) > 0, -1.0, 1.0)
         return normal, position, view.crop(np.array(si.is_valid()).reshape(height, width))
 
-    def _pass(self, view: Shape, spp: int, seed: int, max_depth: int) -> dict:
-        if view.camera.jittered and not (self.texel_centre and not self.variant.startswith("scalar")):
-            raise ValueError("a jittered sample needs texel-centred rays (irradiance.texel_centre) and a vectorised variant")
-        if self.texel_centre and not self.variant.startswith("scalar"):  # scalar: no vectorised rays
+    def _pass(self, view: Shape, spp: int, seed: int, max_depth: int, footprint: float = 0.0) -> dict:
+        centred_rays = self.texel_centre and not self.variant.startswith("scalar")  # scalar: no vectorised rays
+        if (view.camera.jittered or footprint > 0) and not centred_rays:
+            raise ValueError("a jittered sample or a footprint needs texel-centred rays (irradiance.texel_centre) and a vectorised variant")
+        if centred_rays:
             return centred.render_pass(self._mi_scene, self._sensor(view), view, spp, seed, self._integrator("radiance", max_depth),
                                        self._integrators["emission"], self._integrators["albedo"], owner=id(self),
-                                       tag=f"radiance/{max_depth}")
+                                       tag=f"radiance/{max_depth}", footprint=footprint)
         # Jittered: same seed and spp, so albedo averages exactly the sub-pixel rays that radiance did.
         return {name: self._render(name, view, spp, seed, max_depth) for name in ("radiance", "emission", "albedo")}
 
-    def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0, max_depth: int | None = None) -> Sample:
+    def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0, max_depth: int | None = None,
+               footprint: float = 0.0) -> Sample:
         """A sample of `camera` at width × height. Its camera is the one it was rendered with:
-        aspect width / height, near and far snapped (srssis.render.shapes)."""
+        aspect width / height, near and far snapped (srssis.render.shapes). `footprint`: texels its
+        texels' paths spread over around their centres (centred.footprint_buffers; 0: none)."""
+        centred.check_footprint(footprint)
         check_resolution(width, height, spp)
         max_depth = self.max_depth if max_depth is None else check_max_depth(max_depth)
         view = shape(camera, width, height)
         camera = view.camera
         t0 = time.perf_counter()
-        buffers = self._pass(view, spp, seed, max_depth)
+        buffers = self._pass(view, spp, seed, max_depth, footprint)
         normal, position, hit = self._gbuffer(view, seed)
         normal = np.where(hit[..., None], normal, 0).astype(np.float32)
         depth = np.where(hit, (position - camera.position) @ camera.forward, 0).astype(np.float32)
         return Sample(camera=camera, width=width, height=height, spp=spp, seed=seed, passes=1,
                       depth=depth, normal=normal, position=position.astype(np.float32),
-                      render_ms=1000 * (time.perf_counter() - t0), variant=self.variant, max_depth=max_depth, **buffers)
+                      render_ms=1000 * (time.perf_counter() - t0), variant=self.variant, max_depth=max_depth,
+                      footprint=float(footprint), **buffers)
 
     def refine(self, sample: Sample, spp: int) -> Sample:
         """Progressive accumulation: spp more paths per pixel for the same camera and resolution."""
         check_resolution(sample.width, sample.height, spp)
         t0 = time.perf_counter()
-        new = self._pass(shape(sample.camera, sample.width, sample.height), spp, pass_seed(sample.seed, sample.passes), sample.max_depth)
+        new = self._pass(shape(sample.camera, sample.width, sample.height), spp, pass_seed(sample.seed, sample.passes), sample.max_depth,
+                         sample.footprint)
         total = sample.spp + spp
         mixed = {k: (getattr(sample, k) * sample.spp + new[k] * spp) / total for k in new}
         return replace(sample, spp=total, passes=sample.passes + 1,
@@ -365,7 +370,8 @@ class Sampler:
 
     def render_progressive(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0,
                            max_depth: int | None = None, progress: Progress | None = None,
-                           start: Sample | None = None, on_pass: Callable[[Sample], None] | None = None) -> Sample:
+                           start: Sample | None = None, on_pass: Callable[[Sample], None] | None = None,
+                           footprint: float = 0.0) -> Sample:
         """An spp-path render in passes of PASS_SPP (fewer spp per pass above PASS_COST path samples:
         progressive_plan): what `srssis render`, the still-frame service and the references all do,
         so the same inputs give the same bits everywhere. Raising from `progress` stops it there.
@@ -377,9 +383,9 @@ class Sampler:
         plan = progressive_plan(width, height, spp)
         sample = start
         if sample is None:
-            sample = self.render(camera, width, height, plan[0], seed, max_depth)
+            sample = self.render(camera, width, height, plan[0], seed, max_depth, footprint)
         elif (sample.spp != sum(plan[:sample.passes]) or (sample.width, sample.height, sample.seed) != (width, height, seed)
-              or (max_depth is not None and max_depth != sample.max_depth)):
+              or (max_depth is not None and max_depth != sample.max_depth) or sample.footprint != footprint):
             raise ValueError(f"a {sample.spp} spp sample in {sample.passes} passes ({sample.width}x{sample.height}, seed "
                              f"{sample.seed}) does not begin a {width}x{height} {spp} spp render with seed {seed}")
         for n in [None, *plan[sample.passes:]]:

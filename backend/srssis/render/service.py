@@ -105,12 +105,14 @@ class LocalRenderer:
     def sample(self, job: SampleJob, previous: Sample | None = None, history: History | None = None) -> Sample:
         sampler = self.sampler(job.scene_path)
         if previous is None:
-            sample = sampler.render(job.camera, job.width, job.height, job.spp, job.seed, max_depth=job.max_depth)
+            sample = sampler.render(job.camera, job.width, job.height, job.spp, job.seed, max_depth=job.max_depth,
+                                    footprint=job.footprint)
             if history is not None:
                 sample.prior = reproject(history, sample.position, sample.normal, sample.valid)
         elif (previous.camera != sample_camera(job.camera, job.width, job.height)
-                or (previous.width, previous.height, previous.max_depth) != (job.width, job.height, job.max_depth)):
-            raise ValueError("a sample is refined only by a job for its own view (camera, size, max_depth)")
+                or (previous.width, previous.height, previous.max_depth, previous.footprint)
+                != (job.width, job.height, job.max_depth, job.footprint)):
+            raise ValueError("a sample is refined only by a job for its own view (camera, size, max_depth, footprint)")
         else:
             sample = sampler.refine(previous, job.spp)  # keeps previous's prior: at rest, the exact progressive average
         sample.denoiser = job.denoise

@@ -246,3 +246,56 @@ def test_a_jittered_sample_traces_its_texel_centres_under_its_projection(sampler
 def test_a_jittered_sample_needs_centred_rays(scene_path, camera):
     with pytest.raises(ValueError, match="texel-centred"):
         Sampler(scene_path, texel_centre=False).render(camera.with_jitter((0.25, 0)), 8, 8, 1)
+
+
+# --- a footprint: a jittered grid's paths spread over the display pixel its centre lands on ------
+
+@pytest.fixture(scope="module")
+def whole_texel(sampler, camera):
+    return sampler.render(camera, W, H, SPP, seed=3, footprint=1.0)
+
+
+def test_a_one_texel_footprint_is_the_films_pixel(whole_texel, jitter, centre):
+    """Spread over the whole texel, the centred paths see what the jittered film's do: the same
+    mix of surfaces at every silhouette (albedo and emission within the paths' noise), the same
+    radiance; the G-buffer stays the centre ray's."""
+    edge = _silhouette(centre)
+    mixed = lambda s: np.abs(s.albedo - centre.albedo).max(-1) > 0.05  # noqa: E731
+    assert mixed(whole_texel)[edge].sum() >= 10  # no longer the centre's surface alone ...
+    assert (mixed(whole_texel) == mixed(jitter))[edge].mean() > 0.9
+    np.testing.assert_allclose(whole_texel.albedo, jitter.albedo, atol=0.1)  # ... but the film's mix
+    assert np.abs(whole_texel.albedo - jitter.albedo)[edge].mean() < 0.02
+    assert np.abs(whole_texel.emission - jitter.emission).mean() < 0.02 * EMIT.max()
+    assert abs(whole_texel.radiance.mean() / jitter.radiance.mean() - 1) < 0.01
+    np.testing.assert_array_equal(whole_texel.position, centre.position)
+    assert whole_texel.footprint == 1.0
+
+
+def test_a_small_footprint_mixes_only_near_the_edge(sampler, camera, centre, whole_texel):
+    """A quarter-texel footprint (a display pixel at x4) mixes surfaces in fewer texels than a whole
+    one, and none whose centre lies farther from the panel's edge than the footprint reaches."""
+    quarter = sampler.render(camera, W, H, SPP, seed=3, footprint=0.25)
+    mixed = lambda s: np.abs(s.albedo - centre.albedo).max(-1) > 0.05  # noqa: E731
+    assert 0 < mixed(quarter).sum() < 0.6 * mixed(whole_texel).sum()
+    assert not mixed(quarter)[interior(interior(_on_panel(centre)))].any()
+
+
+def test_a_footprint_is_kept_by_refinement_and_reproduced_by_its_seed(sampler, camera):
+    first = sampler.render(camera, W, H, 8, seed=5, footprint=0.5)
+    refined = sampler.refine(first, 8)
+    second = sampler.render(camera, W, H, 8, seed=pass_seed(5, 1), footprint=0.5)
+    assert refined.footprint == 0.5
+    np.testing.assert_allclose(refined.albedo, (first.albedo + second.albedo) / 2, rtol=1e-5, atol=1e-7)
+    np.testing.assert_array_equal(sampler.render(camera, W, H, 8, seed=5, footprint=0.5).radiance, first.radiance)
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.5, math.nan])
+def test_a_footprint_out_of_range_is_refused(sampler, camera, bad):
+    with pytest.raises(Exception, match="footprint"):
+        sampler.render(camera, 8, 8, 1, footprint=bad)
+
+
+def test_a_footprint_is_part_of_a_cached_samples_key(scene_path, camera):
+    plain = ReferenceSpec.of(scene_path, camera, W, H, seed=7, texel_centre=True)
+    assert ReferenceSpec.of(scene_path, camera, W, H, seed=7, texel_centre=True, footprint=0.0).series == plain.series
+    assert ReferenceSpec.of(scene_path, camera, W, H, seed=7, texel_centre=True, footprint=0.5).series != plain.series

@@ -43,3 +43,8 @@ def test_a_jitter_out_of_its_range_is_refused(bad):
 def test_an_unjittered_camera_dumps_as_before():
     cam = Camera.look_at((0, 0, 3), (0, 0, 0))
     assert "jitter" not in cam.model_dump() and "jitter" in cam.with_jitter((0.25, 0)).model_dump()
+
+
+@pytest.mark.parametrize("k, expected", [(1, 1.0), (2, 0.5), (2.5, 1 / 3), (4, 0.25)])
+def test_a_grids_footprint_is_one_display_pixel(k, expected):
+    assert jitter.footprint(k) == pytest.approx(expected)

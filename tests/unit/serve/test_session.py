@@ -136,7 +136,8 @@ def test_a_resting_view_is_refined_in_jittered_grids_then_goes_quiet(make_sample
     """With jitter (the default), each refinement is the next grid of the cycle: its frame's camera
     says the jitter, and the view has converged once every grid has max_spp."""
     async def scenario():
-        _, session, peer = await _open(FakeService(make_sample), max_spp=4, scale=2)
+        service = FakeService(make_sample)
+        _, session, peer = await _open(service, max_spp=4, scale=2)
         peer.on_message(POSE)
         await _until(lambda: any(m["converged"] for m in peer.messages("frame")))
         await asyncio.sleep(0.2)
@@ -144,6 +145,8 @@ def test_a_resting_view_is_refined_in_jittered_grids_then_goes_quiet(make_sample
         grids = [tuple(m["meta"]["camera"].get("jitter", (0.0, 0.0))) for m in frames]
         assert grids == [(0.0, 0.0), *jitter.sequence(2)]
         assert [m["converged"] for m in frames] == [False] * 4 + [True]
+        # a grid's paths spread over the display pixel its texel centres land on; the view's first sample's do not
+        assert [job.footprint for job, _ in service.jobs] == [0.0] + [0.5] * 4
         await session.close()
 
     asyncio.run(scenario())

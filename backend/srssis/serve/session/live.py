@@ -17,6 +17,7 @@ from typing import Callable
 import numpy as np
 
 from srssis.render import denoise as denoising
+from srssis.render import jitter
 from srssis.render.accumulate import History
 from srssis.render.sampler import spp_within
 from srssis.render.service import NoWorkers, SampleJob
@@ -194,7 +195,8 @@ class LiveSession:
         spp = min(step.spp, spp_within(pixels))
         denoise = self.options.denoise if self.options.framer.streams_irradiance else denoising.OFF
         job = SampleJob(scene_path=self.options.scene_path, camera=step.camera, width=step.width, height=step.height,
-                        spp=spp, seed=self.video.seq, denoise=denoise)
+                        spp=spp, seed=self.video.seq, denoise=denoise,
+                        footprint=jitter.footprint(self.options.scale) if step.camera.jittered else 0.0)
         # a jittered grid's first sample starts clean: reprojected from another grid, it would be blurred
         history = self.history if step.previous is None and self._accumulating and not step.camera.jittered else None
         sample = await self.service.sample(job, previous=step.previous, owner=self.id, history=history)
