@@ -124,29 +124,40 @@ def first_hit(scene, sensor, view: Shape, emission_integrator, albedo_integrator
             "albedo": view.crop(_image(albedo, width, height).astype(np.float32))}
 
 
+def _launch_means(sensor, view: Shape, spp: int, seed: int, trace, footprint: float = 0.0,
+                  max_rays: int | None = None) -> dict[str, np.ndarray]:
+    """The means over spp rays per texel of what `trace(ray, weight, sampler)` gives ({name: Color3f}
+    per ray), in launches of whole spp per texel, launch k seeded chunk_seed(seed, k): (H, W, 3)
+    float32 each, cropped to the sample, row 0 at the top."""
+    import drjit as dr
+
+    width, height = view.render_width, view.render_height
+    per_launch = spp_per_launch(width * height, spp, max_rays)
+    totals: dict[str, np.ndarray] = {}
+    done = 0
+    for k in range((spp + per_launch - 1) // per_launch):
+        n = min(per_launch, spp - done)
+        ray, weight = _centre_rays(sensor, view, n, footprint, chunk_seed(seed, k))
+        values = trace(ray, weight, _independent(chunk_seed(seed, k), width * height * n))
+        dr.eval(*values.values())  # one launch for all channels, then one block sum per channel
+        for name, v in values.items():
+            totals[name] = totals.get(name, 0.0) + _image(dr.block_sum(v, n) if n > 1 else v, width, height)
+        done += n
+    return {name: view.crop((total / spp).astype(np.float32)) for name, total in totals.items()}
+
+
 def radiance(scene, sensor, view: Shape, integrator, spp: int, seed: int, owner=None, tag: str = "radiance",
              max_rays: int | None = None) -> np.ndarray:
     """The mean of spp paths of `integrator` per texel, every one from the texel's centre ray:
     (H, W, 3) float32, cropped to the sample, row 0 at the top. Launch k of a pass is seeded
     chunk_seed(seed, k)."""
     mi = mitsuba()
-    import drjit as dr
-
     KERNELS.use((owner, f"centred/{tag}", view.key()))
-    width, height = view.render_width, view.render_height
-    per_launch = spp_per_launch(width * height, spp, max_rays)
-    total = np.zeros((height, width, 3), np.float64)
-    done = 0
-    for k in range((spp + per_launch - 1) // per_launch):
-        n = min(per_launch, spp - done)
-        ray, weight = _centre_rays(sensor, view, n)
-        sampler = _independent(chunk_seed(seed, k), width * height * n)
-        value, _, _ = integrator.sample(scene, sampler, ray)
-        value = mi.Color3f(value) * weight
-        dr.eval(value)  # one launch for all three channels, then one block sum per channel
-        total += _image(dr.block_sum(value, n) if n > 1 else value, width, height)
-        done += n
-    return view.crop((total / spp).astype(np.float32))
+
+    def trace(ray, weight, sampler):
+        return {"radiance": mi.Color3f(integrator.sample(scene, sampler, ray)[0]) * weight}
+
+    return _launch_means(sensor, view, spp, seed, trace, max_rays=max_rays)["radiance"]
 
 
 def footprint_buffers(scene, sensor, view: Shape, spp: int, seed: int, radiance_integrator, emission_integrator,
@@ -158,27 +169,16 @@ def footprint_buffers(scene, sensor, view: Shape, spp: int, seed: int, radiance_
     silhouette inside it mixed in proportion to what each side reflects, as the client's MSAA
     mixes its albedo). (H, W, 3) float32 each, cropped to the sample, row 0 at the top."""
     mi = mitsuba()
-    import drjit as dr
-
     KERNELS.use((owner, f"centred/footprint/{tag}", view.key()))
-    width, height = view.render_width, view.render_height
-    per_launch = spp_per_launch(width * height, spp, max_rays)
-    totals = {name: np.zeros((height, width, 3), np.float64) for name in ("radiance", "emission", "albedo")}
-    done = 0
-    for k in range((spp + per_launch - 1) // per_launch):
-        n = min(per_launch, spp - done)
-        ray, weight = _centre_rays(sensor, view, n, footprint, chunk_seed(seed, k))
-        sampler = _independent(chunk_seed(seed, k), width * height * n)
-        value, _, _ = radiance_integrator.sample(scene, sampler, ray)
-        emission, _, _ = emission_integrator.sample(scene, sampler, ray)
-        _, _, aovs = albedo_integrator.sample(scene, sampler, ray)
-        values = {"radiance": mi.Color3f(value) * weight, "emission": mi.Color3f(emission) * weight,
-                  "albedo": mi.Color3f(aovs[0], aovs[1], aovs[2])}
-        dr.eval(*values.values())
-        for name, v in values.items():
-            totals[name] += _image(dr.block_sum(v, n) if n > 1 else v, width, height)
-        done += n
-    return {name: view.crop((total / spp).astype(np.float32)) for name, total in totals.items()}
+
+    def trace(ray, weight, sampler):
+        value = radiance_integrator.sample(scene, sampler, ray)[0]
+        emission = emission_integrator.sample(scene, sampler, ray)[0]
+        aovs = albedo_integrator.sample(scene, sampler, ray)[2]
+        return {"radiance": mi.Color3f(value) * weight, "emission": mi.Color3f(emission) * weight,
+                "albedo": mi.Color3f(aovs[0], aovs[1], aovs[2])}
+
+    return _launch_means(sensor, view, spp, seed, trace, footprint, max_rays)
 
 
 def render_pass(scene, sensor, view: Shape, spp: int, seed: int, radiance_integrator, emission_integrator,
