@@ -280,6 +280,26 @@ def test_a_small_footprint_mixes_only_near_the_edge(sampler, camera, centre, who
     assert not mixed(quarter)[interior(interior(_on_panel(centre)))].any()
 
 
+def test_a_footprint_averages_a_shadow_edge_as_the_film_does(tmp_path, camera):
+    """A hard shadow edge across a wall (an occluder out of view, a point light beside the view):
+    in the texels it crosses the centre ray's paths see one side, the footprint's average both,
+    as the film's do, within the paths' noise."""
+    b = GltfBuilder()
+    b.add_mesh("wall", *quad((-4, -4, -2), (8, 0, 0), (0, 8, 0)), material=b.add_material("wall", base_color=WALL))
+    b.add_mesh("occluder", *quad((2, -4, -0.5), (0, 8, 0), (0, 0, -1)), material=b.add_material("occluder", base_color=PANEL))
+    b.add_point_light("bulb", (3, 0, 1), (1, 1, 1), 20.0)
+    path = tmp_path / "edge.glb"
+    path.write_bytes(b.to_glb())
+    edge_sampler = Sampler(path, texel_centre=True)
+    centre, spread = (edge_sampler.render(camera, W, H, SPP, seed=3, footprint=f) for f in (0.0, 1.0))
+    film, other = (edge_sampler.texel_centred(False).render(camera, W, H, SPP, seed=s) for s in (3, 4))
+    lum = lambda s: s.radiance.mean(-1)  # noqa: E731
+    crossed = np.abs(lum(centre) - lum(film)) > 4 * np.median(np.abs(lum(other) - lum(film))) + 0.01
+    assert crossed.sum() >= 10 and centre.hit.all()
+    to_film = lambda s: np.abs(lum(s) - lum(film))[crossed]  # noqa: E731
+    assert np.median(to_film(spread)) < 0.3 * np.median(to_film(centre))
+
+
 def test_a_footprint_is_kept_by_refinement_and_reproduced_by_its_seed(sampler, camera):
     first = sampler.render(camera, W, H, 8, seed=5, footprint=0.5)
     refined = sampler.refine(first, 8)
