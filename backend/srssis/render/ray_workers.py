@@ -23,6 +23,7 @@ samples it last returned). Imported only by `srssis serve --workers N / --ray AD
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -85,6 +86,10 @@ class Slot:
     failed_starts: int = 0  # replacements in a row that died before they answered
     retry_at: float = 0.0  # a replacement after those waits until then
 
+    def take(self, info: dict) -> None:
+        """The actor's report, unless one it made later is here (a ping queued before a job)."""
+        self.info = info if info.get("report", 0) > self.info.get("report", 0) else self.info
+
 
 @dataclass(frozen=True)
 class _Held:
@@ -132,14 +137,12 @@ class RayRenderer:
     # --- the workers' lives --------------------------------------------------------------------
     def _start(self, slot: Slot) -> None:
         if slot.actor is not None:
-            try:
-                ray.kill(slot.actor, no_restart=True)  # an unreachable one would hold its resources
-            except Exception:
-                pass
+            with contextlib.suppress(Exception):  # an unreachable one would hold its resources
+                ray.kill(slot.actor, no_restart=True)
         slot.generation += 1
         slot.actor = RemoteWorker.options(**self._options, **self._placement(slot)).remote(
             self.threads, self.max_scenes, f"worker-{slot.index}")
-        slot.state, slot.ping, slot.pinged = "starting", None, 0.0
+        slot.state, slot.ping, slot.pinged, slot.info = "starting", None, 0.0, {}
 
     def _placement(self, slot: Slot) -> dict:
         if not self.spread:
@@ -196,7 +199,8 @@ class RayRenderer:
                 if slot.state != "up":
                     log.info("render worker %d is up (%s on %s, pid %s, %s threads)", slot.index, info["device"],
                              info["host"], info["pid"], info["threads"] or "all")
-                slot.state, slot.info, slot.error, slot.failed_starts = "up", info, "", 0
+                slot.state, slot.error, slot.failed_starts = "up", "", 0
+                slot.take(info)
                 self._cond.notify_all()
             elif not isinstance(error, rx.ActorUnavailableError) or slot.state == "up":  # dead, or never placed
                 slot.failed_starts = slot.failed_starts + 1 if slot.state == "starting" else 0
@@ -332,7 +336,7 @@ class RayRenderer:
             finally:
                 self._release(slot)
             with self._cond:
-                slot.info = info
+                slot.take(info)
             self._register(result, slot, generation, key)
             return result
         raise NoWorkers(self._gone_message())
@@ -379,10 +383,8 @@ class RayRenderer:
             self._cond.notify_all()
             actors = [s.actor for s in self.slots]
         for actor in actors:
-            try:
+            with contextlib.suppress(Exception):
                 ray.kill(actor)
-            except Exception:
-                pass
         if self.owns_ray and ray.is_initialized():
             ray.shutdown()
 

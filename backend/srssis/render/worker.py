@@ -69,6 +69,7 @@ class RenderWorker:
         self.held: OrderedDict[str, Sample] = OrderedDict()
         self.scenes: dict[str, tuple[str, str]] = {}  # digest → (the local path, the scene's name)
         self.jobs = 0
+        self.reports = 0  # orders this worker's reports: a ping answered before a job can arrive after it
         self.last_ms = 0.0  # the last job's time in this worker (its render, accumulation and denoising)
 
     def fetch(self, data) -> bytes:
@@ -77,6 +78,7 @@ class RenderWorker:
 
     # --- what this worker is --------------------------------------------------------------------
     def info(self) -> dict:
+        self.reports += 1
         threads = 0
         if not self.variant.startswith("scalar"):
             import drjit as dr
@@ -86,7 +88,7 @@ class RenderWorker:
         scenes = [name for local, name in self.scenes.values() if str(Path(local).resolve()) in loaded]
         return {"name": self.name, "host": socket.gethostname(), "pid": os.getpid(), "device": self.variant,
                 "gpu": self.variant.startswith("cuda"), "threads": threads, "scenes": scenes, "jobs": self.jobs,
-                "held": len(self.held), "last_ms": round(self.last_ms, 3)}
+                "held": len(self.held), "last_ms": round(self.last_ms, 3), "report": self.reports}
 
     def ping(self) -> dict:
         return self.info()

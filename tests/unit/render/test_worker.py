@@ -68,3 +68,16 @@ def test_held_samples_are_bounded(cornell, worker, monkeypatch):
     for key in "pqr":
         worker.sample(key, scene, SampleJob(path, CAMERA, 8, 8, 1))
     assert list(worker.held)[-2:] == ["q", "r"] and len(worker.held) == 2
+
+
+def test_a_ping_answered_before_a_job_does_not_undo_the_jobs_report(cornell, worker):
+    """An actor answers in order, but the supervisor may collect a ping's answer after the job that
+    followed it: the host keeps the later report (the job counted), as GET /api/workers shows."""
+    ray_workers = pytest.importorskip("srssis.render.ray_workers")
+    path, scene = cornell
+    slot = ray_workers.Slot(0)
+    ping = worker.ping()
+    _, after_job = worker.sample("d", scene, SampleJob(path, CAMERA, 8, 8, 1, seed=2))
+    slot.take(after_job)
+    slot.take(ping)
+    assert slot.info["jobs"] == after_job["jobs"] == ping["jobs"] + 1
