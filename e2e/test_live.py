@@ -166,7 +166,7 @@ def test_four_clients_share_the_server_fairly(browser, server):
 
 
 FIRST_FRAMES = 8  # of the second tab, judged
-FAIR_WITHIN = 2.5  # the ratio of the two tabs' median spp over them: it was 4 (20 against 5), and stayed so
+FAIR_WITHIN = 2.5  # the ratio of the paths per pixel the two tabs add over them: it was 4 (20 against 5), and stayed so
 
 
 # Every frame message of the page's session, as it arrives on the data channel (a background tab
@@ -198,7 +198,10 @@ def test_a_second_tab_gets_its_share_of_the_render_thread_from_its_first_frames(
         assert len(seconds) == FIRST_FRAMES, seconds
         firsts = [spp for t, spp in first.evaluate("() => window.framesHeard") if seconds[0][0] <= t <= seconds[-1][0]]
         assert len(firsts) >= 3, (firsts, seconds)
-        ratio = float(np.median(firsts)) / float(np.median([spp for _, spp in seconds]))
+        # Sums, not medians: on a loaded machine both fall to 1 spp within the window, the first a few
+        # frames later (its cost is a median of its last renders), and medians of such runs were 3 to 1
+        # for 25 paths against 18 (CI, stop 22).
+        ratio = sum(firsts) / sum(spp for _, spp in seconds)
         print(f"first tab {firsts}, second tab {[spp for _, spp in seconds]}: ratio {ratio:.2f}")
         assert 1 / FAIR_WITHIN <= ratio <= FAIR_WITHIN, (firsts, seconds)
     finally:

@@ -66,13 +66,14 @@ class WorkQueue:
     def still_count(self) -> int:
         return len(self._stills)
 
-    def active_owners(self) -> int:
-        """Live owners with a job here or one asked for in the last `live_gap_s`."""
+    def active_owners(self, counting: str | None = None) -> int:
+        """Live owners with a job here or one asked for in the last `live_gap_s`, and `counting`
+        (a session about to ask for its first)."""
         now = self.clock()
         for owner, asked in list(self._owner_asked.items()):
             if now - asked >= self.live_gap_s and owner not in self._live:
                 del self._owner_asked[owner]
-        return len(self._owner_asked)
+        return len(self._owner_asked) + (counting is not None and counting not in self._owner_asked)
 
     def stills_of(self, owner: str | None) -> int:
         return sum(1 for w in self._stills if w.owner == owner)

@@ -192,11 +192,13 @@ class RenderService:
         """Live jobs in hand: rendering or waiting (not bounded by capacity)."""
         return sum(1 for w in self._futures if w.live)
 
-    def live_share(self) -> float:
-        """The part of one render worker's time a live session may plan for: the workers split
-        evenly among the sessions active now, one worker at most (a session renders one job at a time)."""
+    def live_share(self, owner: str | None = None) -> float:
+        """The part of one render worker's time live session `owner` may plan for: the workers split
+        evenly among the sessions active now and it, one worker at most (a session renders one job
+        at a time). Counted only once it had asked, a new session planned its first frame for the
+        whole thread beside another (21 spp against 10, e2e/test_live.py)."""
         with self._cond:
-            return min(1.0, self.workers / max(1, self._queue.active_owners()))
+            return min(1.0, self.workers / max(1, self._queue.active_owners(counting=owner)))
 
     def status(self) -> dict:
         """The renderer's workers (where it lists them) and what waits for them (GET /api/workers)."""

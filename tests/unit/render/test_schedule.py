@@ -134,3 +134,4 @@ def test_the_sessions_active_now_are_those_with_a_job_or_one_asked_for_lately():
     assert queue.active_owners() == 2
     clock.t += 2.0  # a asked for nothing more; b's job still waits
     assert queue.active_owners() == 1
+    assert queue.active_owners(counting="c") == 2 and queue.active_owners(counting="b") == 1  # c about to ask

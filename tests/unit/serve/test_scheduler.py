@@ -280,25 +280,24 @@ def _share_one_thread(timed_with_the_wait: bool, remembered: bool, ms_per_path: 
     """Two moving sessions on one render thread, first come first served; the second joins at
     `joins_ms`. Each is timed by its own render and plans for its share (live.py, service.live_share)
     or, `timed_with_the_wait`, by its render and its wait with the whole thread (as before); the
-    second starts from the first's cost where `remembered` (CostMemory). At `ms_per_path` a session
+    second shares the first's cost model where `remembered` (CostMemory). At `ms_per_path` a session
     alone affords about 20 spp at 10 frames/s. The spp of each one's frames after the join."""
     memory, active = CostMemory(), ["a"]
     share = (lambda: 1.0) if timed_with_the_wait else (lambda: 1.0 / len(active))
-    schedulers = {"a": Scheduler(_options(target_rate=10), share=share), "b": None}
+    model = (lambda: memory.model("cornell")) if remembered else (lambda: None)
+    schedulers = {"a": Scheduler(_options(target_rate=10), share=share, cost=model()), "b": None}
     asks, free, spp = {"a": 0.0, "b": joins_ms}, 0.0, {"a": [], "b": []}
     while min(asks.values()) <= until_ms:
         name = min(asks, key=asks.get)
         if schedulers[name] is None:
             active.append(name)
-            schedulers[name] = Scheduler(_options(target_rate=10), share=share,
-                                         cost_ms_per_path=memory.recall("cornell") if remembered else None)
+            schedulers[name] = Scheduler(_options(target_rate=10), share=share, cost=model())
         scheduler = schedulers[name]
         scheduler.receive(_pose(len(spp[name]), x=len(spp[name])))  # moving: a new view each frame
         step = scheduler.next()
         asked, render_ms = asks[name], ms_per_path * step.spp * step.width * step.height
         free = max(free, asked) + render_ms
         scheduler.measured(free - asked if timed_with_the_wait else render_ms, step.spp, step.width * step.height)
-        memory.remember("cornell", scheduler.cost_ms_per_path)
         if asked >= joins_ms:
             spp[name].append(step.spp)
         asks[name] = free
@@ -319,13 +318,45 @@ def test_two_sessions_split_the_render_thread_evenly(remembered):
         assert 8 <= a <= 10 and 8 <= b <= 10, split
 
 
-def test_the_cost_memory_forgets_the_least_recently_told():
+def test_the_cost_memory_forgets_the_least_recently_used_model():
     memory = CostMemory(size=2)
-    memory.remember("a", 1.0)
-    memory.remember("b", 2.0)
-    memory.remember("a", 3.0)
-    memory.remember("c", 4.0)
-    assert (memory.recall("a"), memory.recall("b"), memory.recall("c")) == (3.0, None, 4.0)
+    a = memory.model("a")
+    a.add(1.0, 1)
+    memory.model("b")
+    assert memory.model("a") is a  # shared: every session of a key plans with the same model
+    memory.model("c")
+    assert memory.model("a") is a and memory.model("b").per_path_ms is None
+    assert memory.model("d", start=3.0).per_path_ms == 3.0  # a new key plans from the cost it is told
+
+
+def _side_by_side(shared: bool, fixed_ms: float = 40.0, ms_per_path: float = 2e-3, frames: int = 10):
+    """Two moving sessions taking turns on one thread, each planning for half of it at 8 frames/s;
+    a render costs `fixed_ms` (launch, denoiser) plus `ms_per_path` a path. The second joined when
+    the machine was three times slower: its own model starts there. The spp of their frames."""
+    memory = CostMemory()
+    first = Scheduler(_options(target_rate=8), share=lambda: 0.5, cost=memory.model("cornell") if shared else None)
+    first.measured(fixed_ms + ms_per_path * 8 * PIXELS, 8, PIXELS)
+    slow = (3 * (fixed_ms + ms_per_path * 8 * PIXELS)) / (8 * PIXELS)
+    second = Scheduler(_options(target_rate=8), share=lambda: 0.5,
+                       cost=memory.model("cornell") if shared else RenderCost(slow))
+    spp = {"first": [], "second": []}
+    for frame in range(frames):
+        for name, scheduler in (("first", first), ("second", second)):
+            scheduler.receive(_pose(frame, x=frame))
+            step = scheduler.next()
+            scheduler.measured(fixed_ms + ms_per_path * step.spp * PIXELS, step.spp, PIXELS)
+            spp[name].append(step.spp)
+    return spp
+
+
+def test_sessions_side_by_side_plan_the_same_spp_from_one_cost_model():
+    """Each with its own model, the one that began at a slow moment stayed at 2 spp beside 6: at
+    few paths the fixed part makes each look dearer, and the budget rounded down keeps it there
+    (e2e/test_live.py saw 1 spp beside 3). One model for both: the same spp every frame."""
+    apart = _side_by_side(shared=False)
+    assert all(b < a / 2 for a, b in zip(apart["first"], apart["second"])), apart
+    together = _side_by_side(shared=True)
+    assert together["first"] == together["second"], together
 
 
 def test_busy_workers_lower_the_rate_a_session_is_told_it_gets():

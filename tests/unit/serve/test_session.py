@@ -85,7 +85,7 @@ class FakeService:
     def __init__(self, make_sample, fail: bool = False):
         self.make_sample, self.jobs, self.fail = make_sample, [], fail
 
-    def live_share(self) -> float:
+    def live_share(self, owner=None) -> float:
         return 1.0
 
     async def sample(self, job, previous=None, owner=None, history=None):

@@ -8,6 +8,13 @@ parameters, the denoiser: 35-50 ms at 48×36 here) weighs more per path at low s
 slowly, for seconds, while the session beside it had 20-30. (A fixed part fitted apart, by
 Theil–Sen over the same renders, was tried: with the spp of live frames it came out noisy enough
 to send frames of 1 spp.)
+
+Sessions that render the same thing (scene, mode, denoiser, sample size) plan with one model, fed
+by all their renders (CostMemory.model). Each with its own, a second tab that joined while the
+machine was busier measured a higher cost per path, planned fewer paths, and at few paths the
+fixed part made each path look dearer still: it drew 1 spp beside a first tab's 3 for seconds
+(e2e/test_live.py, SwiftShader pages beside Mitsuba on 2 cores). With one model their frames have
+the same spp, and a new session starts from what the others measure now.
 """
 
 from __future__ import annotations
@@ -16,7 +23,7 @@ import statistics
 from collections import OrderedDict, deque
 
 KEPT_RENDERS = 5  # the last renders the cost is the median of
-REMEMBERED_COSTS = 32  # scenes (and modes) whose last measured cost a new session starts from
+REMEMBERED_COSTS = 32  # keys (scene, mode, denoiser, sample size) whose cost model is kept
 
 
 class RenderCost:
@@ -38,18 +45,17 @@ class RenderCost:
 
 
 class CostMemory:
-    """The last cost per path measured by any session, per key (scene, mode, denoiser), for the next
-    session to start from; the least recently told forgotten beyond `size`."""
+    """The cost model of each key (scene, mode, denoiser, sample size), shared by the sessions that
+    render it; the least recently used forgotten beyond `size` (a session keeps the one it has)."""
 
     def __init__(self, size: int = REMEMBERED_COSTS):
         self.size = size
-        self._costs: OrderedDict[tuple, float] = OrderedDict()
+        self._models: OrderedDict[tuple, RenderCost] = OrderedDict()
 
-    def recall(self, key: tuple) -> float | None:
-        return self._costs.get(key)
-
-    def remember(self, key: tuple, cost_ms_per_path: float) -> None:
-        self._costs[key] = cost_ms_per_path
-        self._costs.move_to_end(key)
-        while len(self._costs) > self.size:
-            self._costs.popitem(last=False)
+    def model(self, key: tuple, start: float | None = None) -> RenderCost:
+        """The key's model; a new one plans from `start` (ms per path) until it has measured."""
+        model = self._models.setdefault(key, RenderCost(start))
+        self._models.move_to_end(key)
+        while len(self._models) > self.size:
+            self._models.popitem(last=False)
+        return model

@@ -6,6 +6,7 @@ itself when the client goes away: a closed channel or connection, or what its wa
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import os
 import time
@@ -50,7 +51,7 @@ class LiveSession:
         self.id = uuid.uuid4().hex[:12]
         self.options, self.service, self.on_closed = options, service, on_closed
         self.costs = costs if costs is not None else CostMemory()  # shared by the server's sessions
-        self.scheduler = Scheduler(options, cost_ms_per_path=self.costs.recall(self._cost_key), share=service.live_share)
+        self.scheduler = Scheduler(options, cost=self.costs.model(self._cost_key), share=functools.partial(service.live_share, self.id))
         self.video = VideoOut(options.framer, options.scene, options.codec, options.bitrate, frame_rate=max(options.target_rate, 1.0))
         self.peer = peer_factory(options.codec, on_open=self._hello, on_message=self.receive,
                                  on_keyframe=self._keyframe_requested, on_gone=self._gone)
@@ -115,6 +116,8 @@ class LiveSession:
                 self.watchdog.heard(pose=True)
             if self.scheduler.receive(message):
                 self._wake.set()
+            if isinstance(message, protocol.OptionsMessage):  # the size, denoiser: another model, from this cost
+                self.scheduler.cost = self.costs.model(self._cost_key, start=self.scheduler.cost_ms_per_path)
             if isinstance(message, protocol.OptionsMessage) and not self.options.accumulate:
                 self.history = None  # accumulation off: what was accumulated so far is dropped
         except Exception:  # a bug of ours: still one message, not the session
@@ -202,12 +205,11 @@ class LiveSession:
         sample = await self.service.sample(job, previous=step.previous, owner=self.id, history=history)
         before = step.previous.render_ms if step.previous is not None else 0.0  # a refined sample's sums every pass
         self.scheduler.measured(sample.render_ms - before + sample.denoise_ms, spp, pixels)
-        self.costs.remember(self._cost_key, self.scheduler.cost_ms_per_path)
         return sample
 
     @property
     def _cost_key(self) -> tuple:
-        return (self.options.scene_path, self.options.mode, self.options.denoise)
+        return (self.options.scene_path, self.options.mode, self.options.denoise, self.options.sample_size())
 
     # --- lifecycle ----------------------------------------------------------------------------
     def _gone(self) -> None:

@@ -16,8 +16,9 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   not by the wait for the others'. Timed with the wait, the split was a neutral balance that stayed
   where it began: a second tab that started at 4 spp beside one at 20 stayed near 3 against 16
   (tests/unit/serve/test_scheduler.py).
-- A new session starts from the cost that sessions of the same scene measured last (CostMemory),
-  so its first frame has its share's spp rather than `FIRST_SPP`.
+- Sessions rendering the same scene, mode, denoiser and sample size share one cost model
+  (CostMemory): a new session's first frame has its share's spp rather than `FIRST_SPP`, and
+  sessions side by side plan the same spp (cost.py).
 - With `jitter` (the default, irradiance only), a resting view is refined in a cycle of jittered
   sample grids (srssis.render.jitter: the k × k display pixels of a texel at magnification k),
   each its own progressive sample up to `max_spp`, visited fewest paths first: the client's
@@ -87,12 +88,13 @@ class Resend:
 
 class Scheduler:
     """One session's sampling state: the latest pose, the last sample sent and the render cost
-    (`cost_ms_per_path`: where to start, None: `first_spp` until measured); `share()`: the part of
-    a render thread's time this session may plan for now."""
+    (`cost`: a model shared with other sessions, else its own, starting at `cost_ms_per_path`;
+    None: `first_spp` until measured); `share()`: the part of a render thread's time this session
+    may plan for now."""
 
     def __init__(self, options, spp_range: tuple[int, int] = MOVING_SPP_RANGE, first_spp: int = FIRST_SPP,
                  cost_ms_per_path: float | None = None, share: Callable[[], float] = lambda: 1.0,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, cost: RenderCost | None = None):
         self.options = options  # SessionOptions: sample_size(), target_rate, max_spp, predict
         self.spp_range, self.first_spp, self.share, self.clock = spp_range, first_spp, share, clock
         self.predictor = PosePredictor()
@@ -104,7 +106,7 @@ class Scheduler:
         self.resends: dict[tuple[float, float], int] = {}  # grid: times its last frame was sent again
         self.shows = False  # the page says which frames it applied (shown messages)
         self.shown_delays: deque[float] = deque(maxlen=8)  # seconds from sending to the page's shown, lately
-        self.cost = RenderCost(cost_ms_per_path)
+        self.cost = cost if cost is not None else RenderCost(cost_ms_per_path)
         self.last_render_ms = 0.0
         self.last_spp = 0  # paths per pixel the last render added
         self.options_version = 0  # counts the options messages taken
