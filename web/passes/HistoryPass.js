@@ -42,6 +42,7 @@ export class HistoryPass {
       historyView: { value: new THREE.Matrix4() },
       historyDepthTolerance: { value: settings.depth_tolerance },
       historyNormalCos: { value: settings.normal_cos },
+      historyFilterAgreement: { value: settings.filter_agreement },
       historyFilterWeight: { value: settings.filter_weight },
       historySpp: { value: 1 },
     };

@@ -185,10 +185,12 @@ void main() {
   }
   vec3 irr = c1 != FILTER_NONE ? (c0 != FILTER_NONE ? mix(i0, i1, a) : i1) : (c0 != FILTER_NONE ? i0 : meanIrradiance);
   // the history's mean where it knows the point, beside the filter's estimate (historyFilterWeight
-  // exact hits of the newest sample) where a sample saw it (twin: srssis.twin.history.blend)
+  // exact hits of the newest sample, less where the two disagree beyond the history's noise) where
+  // a sample saw it (twin: srssis.twin.history.blend)
   vec3 hI;
   float hw = historyLookup(vWorldPosition, n, hI);
   float own = c1 != FILTER_NONE || c0 != FILTER_NONE ? historyFilterWeight * historySpp : 0.0;
+  own *= hw > 0.0 ? historyAgreement(hI, hw, irr) : 1.0;
   if (hw > 0.0) irr = (hI * hw + irr * own) / (hw + own);
 
   // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not

@@ -11,7 +11,8 @@ normal agree), a weighted mean whose weight is capped at `max_weight` hits of th
 paths. A sample that refines the last one (its view, more paths) replaces it instead. Every frame
 then mixes the history with the joint bilateral estimate (`blend`), which counts for
 `filter_weight` exact hits of the newest sample (nothing where no sample saw the point), more
-while a resting view's jitter cycle is incomplete (`filter_boost`).
+while a resting view's jitter cycle is incomplete (`filter_boost`), less where it disagrees with
+the history beyond the history's noise (`agreement`).
 
 At rest with jittered samples (the texel grid moved by a k × k Halton sequence of display-pixel
 steps), every pixel gets one exact hit per cycle: after k² samples the image holds full-resolution
@@ -30,6 +31,9 @@ import numpy as np
 from srssis import conventions
 from srssis.camera import Camera
 from srssis.twin.superres import SampleFrame, ViewBuffers, into_sample
+
+
+LUMINANCE = (0.2126, 0.7152, 0.0722)  # Rec. 709, as history.glsl
 
 
 def settings() -> dict:
@@ -126,6 +130,20 @@ def filter_boost(grids: int, cycle: int, s: dict | None = None) -> float:
     return (cycle / grids) ** s["incomplete_cycle_power"] if 0 < grids < cycle else 1.0
 
 
+def agreement(hist: np.ndarray, hist_w: np.ndarray, filtered: np.ndarray, s: dict) -> np.ndarray:
+    """How much of its share the filter's estimate keeps beside a history of weight w (paths):
+    exp(−(r √w / filter_agreement)²), r the two luminances' difference over the larger. Within the
+    history's noise (relative, about 1 / √w) it keeps its share and cleans it; beyond (a shadow edge
+    or a column the filter blurred across) the pixel's own hits hold it. 1 where filter_agreement
+    is 0."""
+    if not s["filter_agreement"]:
+        return np.ones(len(hist_w))
+    lum = np.asarray(LUMINANCE)
+    a, b = hist @ lum, filtered @ lum
+    r = np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-6)
+    return np.exp(-np.square(r * np.sqrt(np.maximum(hist_w, 0.0)) / s["filter_agreement"]))
+
+
 def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarray, supported: np.ndarray, spp: float,
           s: dict | None = None, boost: float = 1.0) -> np.ndarray:
     """A frame's irradiance (H, W, 3): the history's mean where it has weight w, mixed with the
@@ -140,5 +158,6 @@ def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarra
     hist, hist_w = lookup(history, pos, nrm, s)
     own = np.where(supported.ravel(), s["filter_weight"] * boost * spp, 0.0)
     flat = irradiance.reshape(-1, 3)
+    own = own * agreement(hist, hist_w, flat, s)
     mixed = np.where((hist_w > 0)[:, None], (hist * hist_w[:, None] + flat * own[:, None]) / np.maximum(hist_w + own, 1e-12)[:, None], flat)
     return mixed.reshape(irradiance.shape)

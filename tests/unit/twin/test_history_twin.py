@@ -3,6 +3,7 @@ camera, its irradiance a field with sharp edges, the samples' and the display's 
 exactly."""
 
 import numpy as np
+import pytest
 
 from srssis.camera import Camera, projection_matrix
 from srssis.render import jitter
@@ -76,7 +77,7 @@ def test_the_history_follows_a_moved_camera_and_rejects_another_surface():
 
 
 def test_the_filter_counts_for_more_until_the_jitter_cycle_is_complete():
-    s = {**history.settings(), "incomplete_cycle_power": 2}
+    s = {**history.settings(), "incomplete_cycle_power": 2, "filter_agreement": 0}  # the boost alone
     assert [history.filter_boost(n, 16, s) for n in (0, 1, 4, 8, 15, 16, 17)] == [1.0, 256.0, 16.0, 4.0, (16 / 15) ** 2, 1.0, 1.0]
     assert jitter.cells(2.5) == 3 and jitter.cells(1.4) == 1  # rounded half up, as the page counts the cycle (Math.round)
     # one pixel with its exact hit (weight = spp) beside the filter's estimate: mostly the filter while 1 of 4 grids has come
@@ -88,3 +89,20 @@ def test_the_filter_counts_for_more_until_the_jitter_cycle_is_complete():
     done = history.blend(frame, view, filtered, np.ones((1, 1), bool), 8.0, s, boost=history.filter_boost(4, 4, s))
     np.testing.assert_allclose(early[0, 0], 1.0 / (1.0 + 16.0 * s["filter_weight"]))
     np.testing.assert_allclose(done[0, 0], 1.0 / (1.0 + s["filter_weight"]))
+
+
+def test_the_filter_keeps_its_share_within_the_historys_noise_and_loses_it_beyond():
+    """filter_agreement: a pixel whose history (64 paths, one exact hit) is 0.5 beside a filter's
+    estimate of 0.52 (within 1 / sqrt(64)) shares it as before; beside 1.0 (the filter blurred the lit
+    side of an edge into it) the history holds. Off (0): the share as it is, whatever the two say."""
+    s = {**history.settings(), "filter_agreement": 2.0}
+    view = ViewBuffers(np.zeros((1, 2, 3)), np.array([[[0.0, 0.0, 1.0]] * 2]), np.zeros((1, 2, 3)), np.zeros((1, 2, 3)), np.ones((1, 2), bool))
+    frame = history.HistoryFrame(Camera.look_at((0, 0, 3), (0, 0, 0)), np.full((1, 2), 3.0), np.array([[[0.0, 0.0, 1.0]] * 2]),
+                                 np.full((1, 2, 3), 0.5), np.full((1, 2), 64.0))
+    filtered = np.array([[[0.52] * 3, [1.0] * 3]])
+    near, far = history.blend(frame, view, filtered, np.ones((1, 2), bool), 64.0, s)[0]
+    share = s["filter_weight"] / (1 + s["filter_weight"])
+    assert near[0] == pytest.approx(0.5 + share * 0.02, rel=0.01)
+    assert far[0] == pytest.approx(0.5, abs=0.01)
+    off = history.blend(frame, view, filtered, np.ones((1, 2), bool), 64.0, {**s, "filter_agreement": 0})[0]
+    np.testing.assert_allclose(off[:, 0], 0.5 + share * (filtered[0, :, 0] - 0.5))
