@@ -64,11 +64,12 @@ class Pipeline {
     this.decodePass = new DecodePass(shaders);
     this.gbufferPass = new SampleGBufferPass(shaders);
     this.packPass = new SamplePackPass(shaders);
-    this.historyPass = new HistoryPass(shaders, constants.history);
+    this.historyPass = new HistoryPass(shaders, constants.history, constants.display.luminance);
     this.srPass = new SuperResolutionPass(this.scene, shaders, this.historyPass.uniforms);
     this.historyPass.attach(this.srPass.view);
     this.historyPass.setSize(1, 1, renderer);
     this.presentPass = new PresentPass(shaders, constants.display);
+    this.luminanceWeights = constants.display.luminance;
     this.codePass = new CodeReadPass(shaders, constants.stream);
     this.pixelPass = new PixelStreamPass(shaders);
     this.samples = new SampleStore(this.decodePass, this.gbufferPass, () => this.historyPass.reset());
@@ -152,8 +153,8 @@ class Pipeline {
   }
 
   autoGain() {
-    const [r, g, b] = this.samples.newer?.meanIrradiance || [1, 1, 1];
-    const luminance = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+    const irradiance = this.samples.newer?.meanIrradiance || [1, 1, 1];
+    const luminance = irradiance.reduce((sum, c, i) => sum + c * this.luminanceWeights[i], 0);
     return luminance > 0 ? 0.18 / luminance : 1;
   }
 

@@ -28,8 +28,8 @@ export function filterBoost(grids, cycle, power) {
 export class HistoryPass {
   static shaders = ['superres.vert.glsl', 'history_update.frag.glsl'];
 
-  // settings: shared/constants.json "history"
-  constructor(shaders, settings) {
+  // settings: shared/constants.json "history"; luminance: its "display" luminance weights
+  constructor(shaders, settings, luminance) {
     [this.vertexShader, this.fragmentShader] = HistoryPass.shaders.map((n) => shaderSource(shaders, n, HistoryPass));
     this.settings = settings;
     this.enabled = settings.enabled;
@@ -43,6 +43,7 @@ export class HistoryPass {
       historyDepthTolerance: { value: settings.depth_tolerance },
       historyNormalCos: { value: settings.normal_cos },
       historyFilterAgreement: { value: settings.filter_agreement },
+      historyLuminance: { value: luminance },
       historyFilterWeight: { value: settings.filter_weight },
       historySpp: { value: 1 },
     };

@@ -13,13 +13,13 @@ uniform mat4 historyView;
 uniform float historyDepthTolerance;
 uniform float historyNormalCos;
 uniform float historyFilterAgreement; // 0: the filter's share as it is
+uniform vec3 historyLuminance; // shared/constants.json display.luminance
 
 // How much of its share the filter's estimate F keeps beside a history of mean H and weight w
 // (paths): within the history's noise it cleans it, beyond (an edge it blurred) the history holds.
 float historyAgreement(vec3 H, float w, vec3 F) {
   if (historyFilterAgreement <= 0.0) return 1.0;
-  const vec3 luminance = vec3(0.2126, 0.7152, 0.0722);
-  float a = dot(H, luminance), b = dot(F, luminance);
+  float a = dot(H, historyLuminance), b = dot(F, historyLuminance);
   float r = abs(a - b) / max(max(a, b), 1e-6) * sqrt(max(w, 0.0)) / historyFilterAgreement;
   return exp(-r * r);
 }

@@ -190,8 +190,10 @@ void main() {
   vec3 hI;
   float hw = historyLookup(vWorldPosition, n, hI);
   float own = c1 != FILTER_NONE || c0 != FILTER_NONE ? historyFilterWeight * historySpp : 0.0;
-  own *= hw > 0.0 ? historyAgreement(hI, hw, irr) : 1.0;
-  if (hw > 0.0) irr = (hI * hw + irr * own) / (hw + own);
+  if (hw > 0.0) {
+    own *= historyAgreement(hI, hw, irr);
+    irr = (hI * hw + irr * own) / (hw + own);
+  }
 
   // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not
   vec3 colour = emissive + albedo * irr;

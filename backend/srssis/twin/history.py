@@ -33,9 +33,6 @@ from srssis.camera import Camera
 from srssis.twin.superres import SampleFrame, ViewBuffers, into_sample
 
 
-LUMINANCE = (0.2126, 0.7152, 0.0722)  # Rec. 709, as history.glsl
-
-
 def settings() -> dict:
     return {k: v for k, v in conventions.constants()["history"].items() if not k.startswith("_")}
 
@@ -138,7 +135,7 @@ def agreement(hist: np.ndarray, hist_w: np.ndarray, filtered: np.ndarray, s: dic
     is 0."""
     if not s["filter_agreement"]:
         return np.ones(len(hist_w))
-    lum = np.asarray(LUMINANCE)
+    lum = np.asarray(conventions.constants()["display"]["luminance"])
     a, b = hist @ lum, filtered @ lum
     r = np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-6)
     return np.exp(-np.square(r * np.sqrt(np.maximum(hist_w, 0.0)) / s["filter_agreement"]))

@@ -88,13 +88,12 @@ class Resend:
 
 class Scheduler:
     """One session's sampling state: the latest pose, the last sample sent and the render cost
-    (`cost`: a model shared with other sessions, else its own, starting at `cost_ms_per_path`;
-    None: `first_spp` until measured); `share()`: the part of a render thread's time this session
-    may plan for now."""
+    (`cost`: a model shared with other sessions, else its own; `first_spp` until it has a cost);
+    `share()`: the part of a render thread's time this session may plan for now."""
 
     def __init__(self, options, spp_range: tuple[int, int] = MOVING_SPP_RANGE, first_spp: int = FIRST_SPP,
-                 cost_ms_per_path: float | None = None, share: Callable[[], float] = lambda: 1.0,
-                 clock: Callable[[], float] = time.monotonic, cost: RenderCost | None = None):
+                 cost: RenderCost | None = None, share: Callable[[], float] = lambda: 1.0,
+                 clock: Callable[[], float] = time.monotonic):
         self.options = options  # SessionOptions: sample_size(), target_rate, max_spp, predict
         self.spp_range, self.first_spp, self.share, self.clock = spp_range, first_spp, share, clock
         self.predictor = PosePredictor()
@@ -106,7 +105,7 @@ class Scheduler:
         self.resends: dict[tuple[float, float], int] = {}  # grid: times its last frame was sent again
         self.shows = False  # the page says which frames it applied (shown messages)
         self.shown_delays: deque[float] = deque(maxlen=8)  # seconds from sending to the page's shown, lately
-        self.cost = cost if cost is not None else RenderCost(cost_ms_per_path)
+        self.cost = cost if cost is not None else RenderCost()
         self.last_render_ms = 0.0
         self.last_spp = 0  # paths per pixel the last render added
         self.options_version = 0  # counts the options messages taken
