@@ -43,8 +43,9 @@ def _frame(page, which) -> SampleFrame:
                        mean_irradiance=np.asarray(meta.get("mean_irradiance", [0, 0, 0])))
 
 
-def _client_history(page) -> twin.HistoryFrame:
-    r = page.evaluate("() => window.srssis.readHistory()")
+def _client_history(page, filtered: bool = False) -> twin.HistoryFrame:
+    """The client's history texels: the raw one, or (`filtered`) as the SR pass reads it."""
+    r = page.evaluate("(f) => window.srssis.readHistory(f)", filtered)
     assert r["on"]
     words = np.frombuffer(base64.b64decode(r["data"]), np.uint32).reshape(r["height"], r["width"], 4)
     depth = words[..., 0].view(np.float32).astype(np.float64)
@@ -95,6 +96,16 @@ def test_history_update_and_blend_match_the_twin(page, server, scene):
     rel = np.abs(ours.irradiance - h2.irradiance).max(-1) / np.maximum(h2.irradiance.max(-1), 1e-3)
     assert (rel[kept] < 5e-3).mean() > 0.995, np.percentile(rel[kept], 99.9)
 
+    # the spatial filter (HistoryFilterPass) of the client's own raw texels against the twin's
+    seen, expected_seen = _client_history(page, filtered=True), twin.spatial(ours, s)
+    has = covered & (expected_seen.weight > 0.01 * newer.spp)
+    assert has.mean() > 0.5
+    np.testing.assert_allclose(seen.weight[has], expected_seen.weight[has], rtol=2e-3)
+    rel = np.abs(seen.irradiance - expected_seen.irradiance).max(-1) / np.maximum(expected_seen.irradiance.max(-1), 1e-3)
+    assert (rel[has] < 2e-3).mean() > 0.995, np.percentile(rel[has], 99.9)
+    changed = np.abs(expected_seen.irradiance - ours.irradiance).max(-1) / np.maximum(ours.irradiance.max(-1), 1e-3)
+    assert (changed[has] > 0.01).mean() > 0.2  # it did filter
+
     # the frame: the filter's estimate (the paper's two samples) mixed with the history
     params = Params.from_dict(page.evaluate("() => window.srssis.setOptions({})"))
     _, irr, c_new = blend_samples(view_b, frame_a, frame_b, SCALE, params, alpha=1.0)
@@ -135,7 +146,9 @@ def test_jittered_samples_at_rest_converge_to_the_full_resolution_field(page, se
     camera = scene.poses["default"].with_aspect(W / H)
     sampler = Sampler(scene)
     w, h = W // SCALE, H // SCALE
-    samples = [_synthetic(sampler.render(camera.with_jitter(j), w, h, spp=1, seed=0)) for j in jitter.sequence(SCALE)]
+    # noise-free: each says it has the paths of a converged sample (the history's spatial filter
+    # then keeps its edges, as it blurs those of noisy hits)
+    samples = [replace(_synthetic(sampler.render(camera.with_jitter(j), w, h, spp=1, seed=0)), spp=1024) for j in jitter.sequence(SCALE)]
     assert np.abs(samples[0].irradiance - _stripes(samples[0].position.astype(np.float64)))[samples[0].valid].max() < 1e-3
 
     def error_after(messages, history: bool) -> float:

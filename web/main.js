@@ -57,7 +57,7 @@ window.srssis = {
   readPixels: () => app.pipeline.readPixels(...app.size()),
   readBuffer: (name) => app.pipeline.readBuffer(app.camera, name),
   readSampleBuffers: (which) => app.pipeline.readSampleBuffers(which),
-  readHistory: () => app.pipeline.readHistory(),
+  readHistory: (filtered = false) => app.pipeline.readHistory(filtered),
   connect: (options) => shown(app.connect(options), 'live'),
   disconnect: () => app.disconnect(),
   setNavigation: (mode) => app.controls.setMode(mode), // 'orbit' or 'walk'

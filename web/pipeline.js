@@ -5,6 +5,7 @@
 //                  both --SamplePackPass--> one RGBA32UI texel, in the slot's layer of one array
 //   the history:   the first frame after a sample came, the scene --HistoryPass--> the display-resolution
 //                  irradiance history (the newest sample's texels splatted where they land)
+//                  --HistoryFilterPass--> its hits filtered over each pixel's neighbours
 //   a frame out:   the scene --SuperResolutionPass (MSAA, history mixed in)--> colour --PresentPass--> canvas
 //   live video:    CodeReadPass reads each frame's sequence code; PixelStreamPass shows a pixel frame
 // A new pass: list its GLSL in `static shaders` (a full-screen one extends FullscreenPass and names
@@ -178,9 +179,10 @@ class Pipeline {
     return { width, height, meta: frame.meta, irradiance: read(this.decodePass.targets[frame.slot]), gbuffer: read(this.gbufferPass.targets[frame.slot]) };
   }
 
-  // The history's packed texels (HistoryPass.read) in base64, rows bottom-up, and whether it is on.
-  readHistory() {
-    const { width, height, data } = this.historyPass.read(this.renderer);
+  // The history's packed texels (HistoryPass.read: raw, or `filtered` as the SR pass reads it) in
+  // base64, rows bottom-up, and whether it is on.
+  readHistory(filtered = false) {
+    const { width, height, data } = this.historyPass.read(this.renderer, filtered);
     return { width, height, on: this.historyPass.uniforms.historyOn.value, data: toBase64(data) };
   }
 

@@ -1,12 +1,14 @@
 // History pass (beyond the paper): a display-resolution irradiance history. When a sample arrives,
 // the scene is rasterized once at the display camera (no MSAA, pixel centres) and every pixel's
 // point adds the newest sample's texel it falls in to what the history had for that point
-// (history_update.frag.glsl), into the other of two RGBA32UI targets. The SR pass then reads the
-// history by world position (history.glsl) and mixes it with its filter's estimate, so jittered
+// (history_update.frag.glsl), into the other of two RGBA32UI targets; HistoryFilterPass then
+// filters it over each pixel's neighbours. The SR pass reads that by world position (history.glsl)
+// and mixes it with its filter's estimate, so jittered
 // samples at rest converge to full-resolution irradiance, and surfaces seen before keep their light
 // when the newest sample cannot see them. NumPy twin: srssis.twin.history.
 import * as THREE from 'three';
 import { shaderSource } from '../shaders.js';
+import { HistoryFilterPass } from './HistoryFilterPass.js';
 
 // A sample's view as a key: its camera (jitter included, unless another camera is given) and size.
 function viewKey(meta, camera = meta.camera) {
@@ -26,7 +28,7 @@ export function filterBoost(grids, cycle, power) {
 }
 
 export class HistoryPass {
-  static shaders = ['superres.vert.glsl', 'history_update.frag.glsl'];
+  static shaders = ['superres.vert.glsl', 'history_update.frag.glsl', ...HistoryFilterPass.shaders];
 
   // settings: shared/constants.json "history"; luminance: its "display" luminance weights
   constructor(shaders, settings, luminance) {
@@ -52,6 +54,8 @@ export class HistoryPass {
       sampleViewProjection: { value: new THREE.Matrix4() }, sampleView: { value: new THREE.Matrix4() },
       magnification: { value: 2 }, radiusPx: { value: settings.radius_px }, sampleSpp: { value: 1 }, maxWeight: { value: settings.max_weight },
     };
+    this.raw = { value: null }; // the update's `history`: the raw one it accumulates onto
+    this.filterPass = new HistoryFilterPass(shaders, this.uniforms, settings);
     this.materials = new Map(); // side -> the update's material
     this.view = new THREE.Scene();
     this.targets = [];
@@ -78,7 +82,7 @@ export class HistoryPass {
     if (!this.materials.has(side)) {
       this.materials.set(side, new THREE.ShaderMaterial({
         glslVersion: THREE.GLSL3, vertexShader: this.vertexShader, fragmentShader: this.fragmentShader, side,
-        uniforms: { ...this.uniforms, ...this.updateUniforms },
+        uniforms: { ...this.uniforms, ...this.updateUniforms, history: this.raw },
       }));
     }
     return this.materials.get(side);
@@ -98,13 +102,14 @@ export class HistoryPass {
     this.targets.forEach((t) => t.dispose());
     this.targets = [this.makeTarget(width, height), this.makeTarget(width, height)];
     if (renderer) this.targets.forEach((t) => renderer.initRenderTarget(t));
+    this.filterPass.setSize(width, height, renderer);
     this.uniforms.historySize.value = [width, height];
     this.reset();
   }
 
   reset() {
     this.uniforms.historyOn.value = false;
-    this.uniforms.history.value = this.targets[this.current].texture;
+    this.point(this.current);
     this.integrated = null;
     this.before = null;
     this.cycleView = null;
@@ -158,7 +163,7 @@ export class HistoryPass {
     renderer.clear();
     renderer.setClearColor(...clear);
     renderer.render(this.view, camera);
-    renderer.setRenderTarget(null);
+    this.filterPass.filter(renderer, this.targets[written]);
     camera.updateMatrixWorld();
     this.setRead({ index: written, on: true, viewProjection: new THREE.Matrix4().multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse), view: camera.matrixWorldInverse.clone() });
     this.uniforms.historySpp.value = frame.meta.spp;
@@ -174,16 +179,23 @@ export class HistoryPass {
 
   setRead({ index, on, viewProjection, view }) {
     const h = this.uniforms;
-    this.current = index;
-    h.history.value = this.targets[index].texture;
+    this.point(index);
     h.historyOn.value = on;
     h.historyViewProjection.value.copy(viewProjection);
     h.historyView.value.copy(view);
   }
 
-  // The history's texels as [depth, normal (oct, packed), irradiance rg, irradiance b + weight] words, rows bottom-up.
-  read(renderer) {
-    const target = this.targets[this.current];
+  // The raw history target `index` becomes the update's; the SR pass reads its filtered version.
+  point(index) {
+    this.current = index;
+    this.raw.value = this.targets[index].texture;
+    this.uniforms.history.value = this.filterPass.texture;
+  }
+
+  // The history's texels as [depth, normal (oct, packed), irradiance rg, irradiance b + weight]
+  // words, rows bottom-up: the raw one (`filtered` false) or as the SR pass reads it.
+  read(renderer, filtered = false) {
+    const target = filtered ? this.filterPass.target : this.targets[this.current];
     const out = new Uint32Array(target.width * target.height * 4);
     renderer.readRenderTargetPixels(target, 0, 0, target.width, target.height, out);
     return { width: target.width, height: target.height, data: out };
@@ -191,6 +203,7 @@ export class HistoryPass {
 
   dispose() {
     this.targets.forEach((t) => t.dispose());
+    this.filterPass.dispose();
     this.materials.forEach((m) => m.dispose());
   }
 }

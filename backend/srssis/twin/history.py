@@ -8,8 +8,9 @@ pixel's point (spp · (1 − d / radius)², d in display pixels, 0 from one pixe
 depth and normal agree. The history adds it to what it had for the same point (`lookup`: the point
 projected into the camera the history was written at, the nearest texel, kept where depth and
 normal agree), a weighted mean whose weight is capped at `max_weight` hits of the newest sample's
-paths. A sample that refines the last one (its view, more paths) replaces it instead. Every frame
-then mixes the history with the joint bilateral estimate (`blend`), which counts for
+paths. A sample that refines the last one (its view, more paths) replaces it instead. The history
+the frame reads is its hits filtered over each pixel's 3 × 3 neighbours (`spatial`). Every frame
+then mixes that with the joint bilateral estimate (`blend`), which counts for
 `filter_weight` exact hits of the newest sample (nothing where no sample saw the point), more
 while a resting view's jitter cycle is incomplete (`filter_boost`), less where it disagrees with
 the history beyond the history's noise (`agreement`).
@@ -119,6 +120,51 @@ def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, samp
     return out
 
 
+HALF_MAX = 65504.0  # the history texel's weight is a half float
+
+
+def _luminance(irradiance: np.ndarray) -> np.ndarray:
+    return irradiance @ np.asarray(conventions.constants()["display"]["luminance"])
+
+
+def spatial(history: HistoryFrame | None, s: dict | None = None) -> HistoryFrame | None:
+    """The history as the SR pass reads it (HistoryFilterPass): each pixel's hits and its 3 × 3
+    neighbours' where they are its surface (depth and normal agree), each counting its paths times
+    the SR's inner Gaussian (spatial_sigma_px, minus its value at 1.5 pixels) times a range term
+    exp(−(r √w / spatial_range)²) (r the two luminances' difference over the larger, w the
+    centre's paths); the weight is the mean's effective paths (Σ a w)² / Σ a² w. Depth and normal
+    stay the centre's."""
+    s = s or settings()
+    sigma = s["spatial_sigma_px"]
+    if history is None or sigma <= 0:
+        return history
+    h, w = history.depth.shape
+    s2 = 2.0 * sigma * sigma
+    g = np.array([1.0, np.exp(-1.0 / s2)]) - np.exp(-2.25 / s2)
+    centre_lum = _luminance(history.irradiance)
+    noise = np.where(history.weight > 0, np.sqrt(np.maximum(history.weight, 0.0)), 0.0) / s["spatial_range"] if s["spatial_range"] > 0 \
+        else np.zeros((h, w))
+    sw, sw2, si = np.zeros((h, w)), np.zeros((h, w)), np.zeros((h, w, 3))
+    pad = lambda a: np.pad(a, [(1, 1), (1, 1)] + [(0, 0)] * (a.ndim - 2))  # noqa: E731
+    depth, normal, irr, weight = (pad(a) for a in (history.depth, history.normal, history.irradiance, history.weight))
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            window = (slice(1 + dy, 1 + dy + h), slice(1 + dx, 1 + dx + w))
+            q_w, q_i = weight[window], irr[window]
+            ok = (q_w > 0) & _agrees(depth[window], normal[window], history.depth, history.normal, s)
+            q_lum = _luminance(q_i)
+            r = np.abs(centre_lum - q_lum) / np.maximum(np.maximum(centre_lum, q_lum), 1e-6) * noise
+            a = np.where(ok, g[abs(dx)] * g[abs(dy)] * np.exp(-r * r), 0.0)
+            sw += a * q_w
+            sw2 += a * a * q_w
+            si += (a * q_w)[..., None] * q_i
+    valid = history.depth > 0
+    mean = np.where((valid & (sw > 0))[..., None], si / np.maximum(sw, 1e-30)[..., None], 0.0)
+    total = np.where(valid & (sw2 > 0), np.minimum(sw * sw / np.maximum(sw2, 1e-30), HALF_MAX), 0.0)
+    return HistoryFrame(history.camera, history.depth, history.normal, np.where(valid[..., None], mean, history.irradiance),
+                        np.where(valid, total, history.weight))
+
+
 def filter_boost(grids: int, cycle: int, s: dict | None = None) -> float:
     """How much more the filter's estimate counts while a resting view's jitter cycle of `cycle`
     grids has `grids` of them taken in: (cycle / grids)^power until it is complete, 1 after it
@@ -135,15 +181,15 @@ def agreement(hist: np.ndarray, hist_w: np.ndarray, filtered: np.ndarray, s: dic
     is 0."""
     if not s["filter_agreement"]:
         return np.ones(len(hist_w))
-    lum = np.asarray(conventions.constants()["display"]["luminance"])
-    a, b = hist @ lum, filtered @ lum
+    a, b = _luminance(hist), _luminance(filtered)
     r = np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-6)
     return np.exp(-np.square(r * np.sqrt(np.maximum(hist_w, 0.0)) / s["filter_agreement"]))
 
 
 def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarray, supported: np.ndarray, spp: float,
           s: dict | None = None, boost: float = 1.0) -> np.ndarray:
-    """A frame's irradiance (H, W, 3): the history's mean where it has weight w, mixed with the
+    """A frame's irradiance (H, W, 3): the history's mean (as the SR pass reads it: `spatial`) where
+    it has weight w, mixed with the
     joint bilateral estimate `irradiance` of the newest sample (`spp` paths), which counts for
     filter_weight · spp where `supported` (a sample saw the point), and not at all elsewhere: the
     filter's estimate averages several texels (less noise), the history's holds each pixel's own
@@ -152,7 +198,7 @@ def blend(history: HistoryFrame | None, view: ViewBuffers, irradiance: np.ndarra
     s = s or settings()
     pos = view.position.reshape(-1, 3).astype(np.float64)
     nrm = view.normal.reshape(-1, 3).astype(np.float64)
-    hist, hist_w = lookup(history, pos, nrm, s)
+    hist, hist_w = lookup(spatial(history, s), pos, nrm, s)
     own = np.where(supported.ravel(), s["filter_weight"] * boost * spp, 0.0)
     flat = irradiance.reshape(-1, 3)
     own = own * agreement(hist, hist_w, flat, s)

@@ -51,14 +51,15 @@ def test_a_resting_jitter_cycle_converges_to_the_full_resolution_field():
     view = _view(camera)
     truth = _field(view.position)
     state = None
+    raw = {**history.settings(), "spatial_sigma_px": 0}  # the hits as they are (the spatial filter: its own test)
     for offset in jitter.sequence(K):
         state = history.update(state, view, camera, _sample(camera.with_jitter(offset)), K, spp=4)
     assert (state.weight > 0.95 * 4).mean() > 0.99  # one exact hit on every pixel
-    alone = history.blend(state, view, np.zeros_like(truth), np.zeros((H, W), bool), spp=4)  # no sample saw it: the history alone
+    alone = history.blend(state, view, np.zeros_like(truth), np.zeros((H, W), bool), spp=4, s=raw)  # no sample saw it: the history alone
     assert np.abs(alone - truth).max(-1).mean() < 1e-3
     blur = np.full_like(truth, 0.9)  # a filter's estimate, counting filter_weight exact hits beside the history's
-    mixed = history.blend(state, view, blur, np.ones((H, W), bool), spp=4)
-    share = history.settings()["filter_weight"] * 4 / (state.weight + history.settings()["filter_weight"] * 4)
+    mixed = history.blend(state, view, blur, np.ones((H, W), bool), spp=4, s=raw)
+    share = raw["filter_weight"] * 4 / (state.weight + raw["filter_weight"] * 4)
     np.testing.assert_allclose(mixed, truth + share[..., None] * (blur - truth), atol=2e-3)
     one = history.update(None, view, camera, _sample(camera), K, spp=4)
     assert (one.weight > 0).mean() < 0.5  # an unjittered sample at x4 lands on no pixel centre but near some
@@ -77,7 +78,7 @@ def test_the_history_follows_a_moved_camera_and_rejects_another_surface():
 
 
 def test_the_filter_counts_for_more_until_the_jitter_cycle_is_complete():
-    s = {**history.settings(), "incomplete_cycle_power": 2, "filter_agreement": 0}  # the boost alone
+    s = {**history.settings(), "incomplete_cycle_power": 2, "filter_agreement": 0, "spatial_sigma_px": 0}  # the boost alone
     assert [history.filter_boost(n, 16, s) for n in (0, 1, 4, 8, 15, 16, 17)] == [1.0, 256.0, 16.0, 4.0, (16 / 15) ** 2, 1.0, 1.0]
     assert jitter.cells(2.5) == 3 and jitter.cells(1.4) == 1  # rounded half up, as the page counts the cycle (Math.round)
     # one pixel with its exact hit (weight = spp) beside the filter's estimate: mostly the filter while 1 of 4 grids has come
@@ -95,7 +96,7 @@ def test_the_filter_keeps_its_share_within_the_historys_noise_and_loses_it_beyon
     """filter_agreement: a pixel whose history (64 paths, one exact hit) is 0.5 beside a filter's
     estimate of 0.52 (within 1 / sqrt(64)) shares it as before; beside 1.0 (the filter blurred the lit
     side of an edge into it) the history holds. Off (0): the share as it is, whatever the two say."""
-    s = {**history.settings(), "filter_agreement": 2.0}
+    s = {**history.settings(), "filter_agreement": 2.0, "spatial_sigma_px": 0}
     view = ViewBuffers(np.zeros((1, 2, 3)), np.array([[[0.0, 0.0, 1.0]] * 2]), np.zeros((1, 2, 3)), np.zeros((1, 2, 3)), np.ones((1, 2), bool))
     frame = history.HistoryFrame(Camera.look_at((0, 0, 3), (0, 0, 0)), np.full((1, 2), 3.0), np.array([[[0.0, 0.0, 1.0]] * 2]),
                                  np.full((1, 2, 3), 0.5), np.full((1, 2), 64.0))
@@ -106,3 +107,38 @@ def test_the_filter_keeps_its_share_within_the_historys_noise_and_loses_it_beyon
     assert far[0] == pytest.approx(0.5, abs=0.01)
     off = history.blend(frame, view, filtered, np.ones((1, 2), bool), 64.0, {**s, "filter_agreement": 0})[0]
     np.testing.assert_allclose(off[:, 0], 0.5 + share * (filtered[0, :, 0] - 0.5))
+
+
+def _hits(field: np.ndarray, paths: float, noise: float = 0.0, seed: int = 0) -> history.HistoryFrame:
+    """A history of one hit of `paths` per pixel on a plane facing the camera at depth 3, the hits
+    the field plus Gaussian noise of `noise` / sqrt(paths), relative."""
+    h, w = field.shape[:2]
+    rng = np.random.default_rng(seed)
+    noisy = field * (1 + noise / np.sqrt(paths) * rng.standard_normal(field.shape[:2]))[..., None]
+    return history.HistoryFrame(Camera.look_at((0, 0, 3), (0, 0, 0)), np.full((h, w), 3.0), np.broadcast_to([0.0, 0.0, 1.0], (h, w, 3)).copy(),
+                                noisy, np.full((h, w), float(paths)))
+
+
+def test_the_spatial_filter_cleans_noisy_hits_and_keeps_a_converged_edge():
+    """One hit per pixel: noisy (16 paths, per-path noise 1) on a flat field the filter's mean is
+    cleaner and counts as more paths; converged (4096 paths) across an edge of 2:1 it keeps the
+    edge (the range term), where without the range term it blurs it; another surface's pixels
+    (depth 2 % away) never mix in."""
+    s = history.settings()
+    flat = np.full((32, 32, 3), 0.5)
+    noisy = _hits(flat, 16, noise=1.0)
+    out = history.spatial(noisy, s)
+    assert np.abs(out.irradiance - flat)[4:-4, 4:-4].std() < 0.6 * np.abs(noisy.irradiance - flat)[4:-4, 4:-4].std()
+    assert np.median(out.weight) > 3 * 16  # about 5 hits' worth
+
+    edge = np.where(np.arange(32)[None, :, None] < 16, 1.0, 0.5) * np.ones((32, 32, 3))
+    sharp = history.spatial(_hits(edge, 4096), s)
+    assert np.abs(sharp.irradiance - edge).max() < 0.01
+    blurred = history.spatial(_hits(edge, 4096), {**s, "spatial_range": 0})
+    assert np.abs(blurred.irradiance - edge)[:, 15:17].min() > 0.05
+
+    apart = _hits(edge, 16)
+    apart.depth[:, 16:] = 3.0 * 1.05  # the right half: another surface behind
+    out = history.spatial(apart, {**s, "spatial_range": 0})
+    np.testing.assert_allclose(out.irradiance, edge, atol=1e-9)
+    assert history.spatial(apart, {**s, "spatial_sigma_px": 0}) is apart
