@@ -3,9 +3,9 @@
 // point adds the newest sample's texel it falls in to what the history had for that point
 // (history_update.frag.glsl), into the other of two RGBA32UI targets; HistoryFilterPass then
 // filters it over each pixel's neighbours. The SR pass reads that by world position (history.glsl)
-// and mixes it with its filter's estimate, so jittered
-// samples at rest converge to full-resolution irradiance, and surfaces seen before keep their light
-// when the newest sample cannot see them. NumPy twin: srssis.twin.history.
+// and mixes it with its filter's estimate, so jittered samples at rest converge to full-resolution
+// irradiance, and surfaces seen before keep their light when the newest sample cannot see them.
+// NumPy twin: srssis.twin.history.
 import * as THREE from 'three';
 import { shaderSource } from '../shaders.js';
 import { HistoryFilterPass } from './HistoryFilterPass.js';
