@@ -5,8 +5,10 @@ limit), the error handlers and the client's static files."""
 
 from __future__ import annotations
 
+import asyncio
 import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
@@ -26,6 +28,10 @@ from srssis.serve.session import SessionManager
 
 # The client's own modules and the npm packages it imports: served locally, never from a CDN.
 STATIC_MOUNTS = {"/web": paths.WEB_DIR, "/vendor/three": paths.NODE_MODULES / "three", "/vendor/lil-gui": paths.NODE_MODULES / "lil-gui" / "dist"}
+# The event loop's default executor (aiortc's and aioice's address lookups): a fixed size rather
+# than asyncio's min(32, cores + 4), so that the threads a server keeps after load (a pool never
+# shrinks) are bounded by constants on any machine (e2e/test_soak.py).
+IO_THREADS = 4
 
 
 async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -56,6 +62,7 @@ def create_app(default_scene: str = registry.DEFAULT_SCENE, render_service: Rend
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI):
+        asyncio.get_running_loop().set_default_executor(ThreadPoolExecutor(IO_THREADS, thread_name_prefix="srssis-io"))
         yield
         await sessions.close_all()
         service.close()

@@ -39,7 +39,8 @@ NO_WORKERS_RETRY_S = 1.0  # with no render worker up (srssis.render.ray_workers)
 # Every session's video encoding, off the event loop: a few threads made once and kept (asyncio's
 # default executor grows by one thread whenever all are busy, so its size after a soak depended on
 # the load's peaks), one per core at most.
-ENCODING = ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1), thread_name_prefix="srssis-encode")
+ENCODE_THREADS = min(4, os.cpu_count() or 1)
+ENCODING = ThreadPoolExecutor(max_workers=ENCODE_THREADS, thread_name_prefix="srssis-encode")
 
 
 class LiveSession:
