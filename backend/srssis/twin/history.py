@@ -31,7 +31,7 @@ import numpy as np
 
 from srssis import conventions
 from srssis.camera import Camera
-from srssis.twin.superres import SampleFrame, ViewBuffers, _window_gaussian, into_sample
+from srssis.twin.superres import SampleFrame, ViewBuffers, window_gaussian, into_sample
 
 
 def settings() -> dict:
@@ -139,7 +139,7 @@ def spatial(history: HistoryFrame | None, s: dict | None = None) -> HistoryFrame
     if history is None or sigma <= 0:
         return history
     h, w = history.depth.shape
-    g = _window_gaussian(np.array([0.0, 1.0]), sigma)  # the SR inner window's, at 0 and 1 pixel
+    g = window_gaussian(np.array([0.0, 1.0]), sigma)  # the SR inner window's, at 0 and 1 pixel
     centre_lum = _luminance(history.irradiance)
     noise = np.where(history.weight > 0, np.sqrt(np.maximum(history.weight, 0.0)), 0.0) / s["spatial_range"] if s["spatial_range"] > 0 \
         else np.zeros((h, w))

@@ -117,7 +117,7 @@ def outer_offsets(scale: float, params: Params) -> np.ndarray:
     return np.array(taps)
 
 
-def _window_gaussian(t: np.ndarray, sigma: float) -> np.ndarray:
+def window_gaussian(t: np.ndarray, sigma: float) -> np.ndarray:
     return np.maximum(np.exp(-t * t / (2 * sigma * sigma)) - np.exp(-2.25 / (2 * sigma * sigma)), 0.0)
 
 
@@ -214,7 +214,7 @@ def filter_sample(view: ViewBuffers, sample: SampleFrame, scale: float, params: 
     w_i, i_i = np.zeros(len(base)), np.zeros((len(base), 3))
     for off in inner_offsets():  # the window's weights are separable: 3 per axis
         d = u - (base + off + 0.5)
-        w, irr = _tap(sample, base + off, _window_gaussian(d[:, 0], params.sigma) * _window_gaussian(d[:, 1], params.sigma), ctx, params)
+        w, irr = _tap(sample, base + off, window_gaussian(d[:, 0], params.sigma) * window_gaussian(d[:, 1], params.sigma), ctx, params)
         w_i += w
         i_i += w[:, None] * irr
 

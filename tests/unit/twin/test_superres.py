@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from srssis.camera import Camera, project
-from srssis.twin.superres import (INNER, NONE, OUTER, Params, SampleFrame, ViewBuffers, _window_gaussian, blend_samples, filter_sample,
+from srssis.twin.superres import (INNER, NONE, OUTER, Params, SampleFrame, ViewBuffers, window_gaussian, blend_samples, filter_sample,
                                   oct_decode, oct_encode, outer_offsets, pack_sample)
 
 
@@ -56,8 +56,8 @@ def test_smooth_irradiance_is_interpolated_closely():
 
 
 def test_window_weight_reaches_zero_at_the_window_edge():
-    assert _window_gaussian(np.array([1.5]), 0.8)[0] == pytest.approx(0.0, abs=1e-15)
-    assert _window_gaussian(np.array([0.0]), 0.8)[0] > 0.5
+    assert window_gaussian(np.array([1.5]), 0.8)[0] == pytest.approx(0.0, abs=1e-15)
+    assert window_gaussian(np.array([0.0]), 0.8)[0] > 0.5
 
 
 def test_outer_ring_engages_only_where_the_inner_window_fails():
