@@ -142,27 +142,46 @@ def seen_masks(buffers, frame: SampleFrame) -> tuple[np.ndarray, np.ndarray]:
     return covered, covered & np.flipud(seen_by_sample(buffers, frame))
 
 
+def shown_masks(buffers, samples: list[Sample], shown: Shown) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(covered, seen by the newest shown sample, seen by the one before it or None)."""
+    covered, seen = seen_masks(buffers, geometry_frame(samples[shown.newer]))
+    older = None if shown.older is None else seen_masks(buffers, geometry_frame(samples[shown.older]))[1]
+    return covered, seen, older
+
+
 @dataclass
 class Tally:
-    """Squared errors pooled over frames, for one method: all, seen and unseen pixels."""
+    """Squared errors pooled over frames, for one method: all, seen and unseen pixels, and those that
+    neither shown sample saw (what a second viewpoint could fill: issue 13's item 4)."""
 
     psnrs: list[float]
-    sums: np.ndarray  # seen, unseen squared-error sums
-    counts: np.ndarray  # seen, unseen, covered pixel counts
+    filled: list[float]  # each frame's PSNR with its pixels that neither sample saw as good as its seen ones
+    sums: np.ndarray  # seen, unseen, unseen by both squared-error sums
+    counts: np.ndarray  # seen, unseen, unseen by both, covered pixel counts
 
     @classmethod
     def empty(cls) -> "Tally":
-        return cls([], np.zeros(2), np.zeros(3))
+        return cls([], [], np.zeros(3), np.zeros(4))
 
-    def add(self, image: np.ndarray, ref: np.ndarray, covered: np.ndarray, seen: np.ndarray) -> None:
+    def add(self, image: np.ndarray, ref: np.ndarray, covered: np.ndarray, seen: np.ndarray,
+            seen_by_older: np.ndarray | None = None) -> None:
+        """`seen`: by the newest shown sample; `seen_by_older`: by the one before it, where shown."""
         self.psnrs.append(psnr(image, ref))
         err = np.mean((np.asarray(image, np.float64) - ref) ** 2, axis=-1)
         unseen = covered & ~seen
-        self.sums += [err[seen].sum(), err[unseen].sum()]
-        self.counts += [seen.sum(), unseen.sum(), covered.sum()]
+        neither = unseen if seen_by_older is None else unseen & ~seen_by_older
+        filled = err.copy()
+        if seen.any():
+            filled[neither] = err[seen].mean()
+        self.filled.append(psnr_from_mse(float(filled.mean())))
+        self.sums += [err[seen].sum(), err[unseen].sum(), err[neither].sum()]
+        self.counts += [seen.sum(), unseen.sum(), neither.sum(), covered.sum()]
 
     def pooled(self, which: int) -> float:
         return psnr_from_mse(self.sums[which] / self.counts[which]) if self.counts[which] else math.nan
+
+    def fraction(self, which: int) -> float:
+        return float(self.counts[which] / max(self.counts[3], 1))
 
 
 # --- the simulation ------------------------------------------------------------------------------
@@ -264,11 +283,11 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
                 images[method, scale] = show_samples(page, view.scene, [messages[k] for k in picks], alpha=s.alpha)
             if buffers is None:
                 buffers = view_buffers(page)  # the display's G-buffer at this pose (any scale's)
-            masks[RAW, scale] = seen_masks(buffers, geometry_frame(streams[scale][RAW][0][s.newer]))
-            masks[PREDICTED, scale] = seen_masks(buffers, geometry_frame(streams[scale][PREDICTED][0][s.newer]))
+            masks[RAW, scale] = shown_masks(buffers, streams[scale][RAW][0], s)
+            masks[PREDICTED, scale] = shown_masks(buffers, streams[scale][PREDICTED][0], s)
             images[HISTORY, scale], masks[HISTORY, scale] = replayed[scale][s.frame], masks[PREDICTED, scale]
         images[PIXEL, 1.0] = native_images[s.newer]
-        masks[PIXEL, 1.0] = seen_masks(buffers, geometry_frame(natives[s.newer]))
+        masks[PIXEL, 1.0] = (*seen_masks(buffers, geometry_frame(natives[s.newer])), None)  # it shows one frame
         best = lambda ref: max(psnr(image, ref) for image in images.values())  # noqa: E731
         ref, noise = adequate_reference(present, ref_spp, ref_spp_max, best, sampler=sampler)
         refs.append(noise)
@@ -289,7 +308,8 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
                               sample_width=w, sample_height=h, spp=spp, rate=rate, latency_ms=1000 * latency, fps=fps,
                               frames=len(shown), psnr_mean=float(np.mean(tally.psnrs)), psnr_worst=tally.psnrs[worst],
                               worst_time_s=shown[worst].time, psnr_seen=tally.pooled(0), psnr_unseen=tally.pooled(1),
-                              seen_fraction=float(tally.counts[0] / max(tally.counts[2], 1)),
+                              seen_fraction=tally.fraction(0), psnr_unseen_by_both=tally.pooled(2),
+                              unseen_by_both_fraction=tally.fraction(2), psnr_both_filled=float(np.mean(tally.filled)),
                               lag_ms=1000 * float(np.mean(lags)),
                               frame_psnr=list(tally.psnrs), frame_times_s=[x.time for x in shown],
                               ceiling=min(n["ceiling"] for n in refs), ref_spp=max(n["spp"] for n in refs),

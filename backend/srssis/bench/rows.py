@@ -212,6 +212,9 @@ class MotionRow(TypedDict):
     psnr_seen: float  # of the squared errors pooled over the frames' pixels the sample saw
     psnr_unseen: float  # ... and over their covered pixels it did not
     seen_fraction: float
+    psnr_unseen_by_both: float  # over the covered pixels that neither shown sample saw (the newest and the one before)
+    unseen_by_both_fraction: float
+    psnr_both_filled: float  # psnr_mean had those pixels been as good as the seen ones: what a second viewpoint can add
     lag_ms: float  # mean age of the newest shown sample's pose at the frames judged
     frame_psnr: list[float]
     frame_times_s: list[float]

@@ -124,10 +124,30 @@ def test_errors_are_pooled_over_seen_and_unseen_pixels_apart():
     tally.add(image, ref, covered, seen)
     tally.add(image, ref, covered, seen)
     assert tally.pooled(0) == pytest.approx(40.0) and tally.pooled(1) == pytest.approx(20.0)
-    assert tally.counts.tolist() == [22, 8, 30] and len(tally.psnrs) == 2
+    assert tally.counts.tolist() == [22, 8, 8, 30] and len(tally.psnrs) == 2
+    assert tally.pooled(2) == pytest.approx(20.0) and tally.fraction(2) == pytest.approx(8 / 30)
     empty = Tally.empty()
     empty.add(image, ref, covered, covered)  # nothing unseen: no figure rather than a made-up one
     assert math.isnan(empty.pooled(1))
+
+
+def test_pixels_the_older_sample_saw_are_not_counted_as_unseen_by_both_and_filling_the_rest_bounds_the_gain():
+    covered = np.ones((4, 4), bool)
+    seen = covered.copy()
+    seen[2:] = False  # the newest sample missed the last two rows
+    older = np.zeros((4, 4), bool)
+    older[2] = True  # the one before it saw the third
+    ref = np.full((4, 4, 3), 0.5)
+    image = ref + np.where(seen[..., None], 0.01, 0.1)
+    tally = Tally.empty()
+    tally.add(image, ref, covered, seen, older)
+    assert tally.counts.tolist() == [8, 8, 4, 16] and tally.pooled(2) == pytest.approx(20.0)
+    # the last row as good as the seen pixels: 4 of 16 pixels at 20 dB fewer, the third row as it was
+    assert tally.filled[0] == pytest.approx(10 * math.log10(16 / (12 * 1e-4 + 4 * 1e-2)))
+    assert tally.psnrs[0] < tally.filled[0]
+    alone = Tally.empty()
+    alone.add(image, ref, covered, seen)  # no older sample shown: every unseen pixel is unseen by both
+    assert alone.counts.tolist() == [8, 8, 8, 16] and alone.filled[0] == pytest.approx(40.0)
 
 
 def test_the_methods_are_the_ones_the_table_names():
@@ -140,7 +160,8 @@ def test_the_methods_are_the_ones_the_table_names():
 def _motion_row(method, scale, mean, **extra):
     return {"scene": "cornell", "method": method, "scale": scale, "width": 128, "height": 128, "spp": 16, "rate": 4.0,
             "latency_ms": 250.0, "fps": 30.0, "frames": 6, "psnr_mean": mean, "psnr_worst": mean - 1.5, "worst_time_s": 1.234,
-            "psnr_seen": mean + 0.25, "psnr_unseen": mean - 4, "seen_fraction": 0.9, "lag_ms": 400.0, "ceiling": 41.0,
+            "psnr_seen": mean + 0.25, "psnr_unseen": mean - 4, "seen_fraction": 0.9, "psnr_unseen_by_both": mean - 6,
+            "unseen_by_both_fraction": 0.04, "psnr_both_filled": mean + 0.5, "lag_ms": 400.0, "ceiling": 41.0,
             "margin_met": True, **extra}
 
 
@@ -153,7 +174,8 @@ def test_the_report_table_gives_each_method_its_gain_over_todays_srssis():
     body = [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines() if line.startswith("| cornell")]
     assert [r[1:3] for r in body] == [["srssis", "×2"], [motion.ACCUMULATED, "×2"], ["srssis", "×4"],
                                       [motion.ACCUMULATED, "×4"], ["pixel streaming", "native"]]
-    assert body[1][3:] == ["29.50", "+6.50", "28.00", "1.23 s", "29.75", "25.50", "90.0 %", "400 ms", "41.00"]
+    assert body[1][3:] == ["29.50", "+6.50", "28.00", "1.23 s", "29.75", "25.50", "90.0 %", "4.0 %", "30.00", "400 ms",
+                           "41.00"]
     assert body[0][4] == "+0.00" and body[4][4] == "—"
     assert "4 samples/s, 250 ms latency, 16 spp" in text and "cornell fall short of the ceiling margin" in text
     assert "not measured" in MOTION.markdown({})

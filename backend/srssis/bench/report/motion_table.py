@@ -23,7 +23,7 @@ def _setup(r: MotionRow) -> str:
 
 def motion_parts(rows: list[MotionRow], results: Mapping) -> list[str]:
     header = ["Scene", "Method", "Scale", "mean PSNR", "Δ vs srssis", "worst", "worst at", "seen", "unseen", "seen %",
-              "pose age", "ceiling"]
+              "unseen by both %", "both filled", "pose age", "ceiling"]
     body = []
     for scene, g in group_by(rows, "scene").items():
         raw = {r.get("scale"): r.get("psnr_mean") for r in g if r.get("method") == RAW}
@@ -38,6 +38,7 @@ def motion_parts(rows: list[MotionRow], results: Mapping) -> list[str]:
                          fmt_signed(delta, 2) if not pixel else MISSING, fmt(r.get("psnr_worst"), 2),
                          MISSING if is_missing(r.get("worst_time_s")) else f"{r['worst_time_s']:.2f} s",
                          fmt(r.get("psnr_seen"), 2), fmt(r.get("psnr_unseen"), 2), fmt_percent(r.get("seen_fraction")),
+                         fmt_percent(r.get("unseen_by_both_fraction")), fmt(r.get("psnr_both_filled"), 2),
                          MISSING if is_missing(r.get("lag_ms")) else f"{r['lag_ms']:.0f} ms", fmt(r.get("ceiling"), 2)])
     unmet = [s for s, g in group_by(rows, "scene").items() if not all(r.get("margin_met", True) for r in g)]
     caption = (f"PSNR (dB) of the display frames along the bench path with the live loop simulated ({_setup(rows[0])}): "
@@ -53,7 +54,10 @@ def motion_parts(rows: list[MotionRow], results: Mapping) -> list[str]:
                "radiance at the same spp, rate and latency, shown unchanged until the next arrives: its lag is its cost. "
                "mean: of the frames' PSNRs; worst: the lowest frame; seen / unseen: squared errors pooled over the "
                "frames' pixels whose surface the shown (newest) sample saw / did not see (reprojection with a depth "
-               "test); pose age: how old the newest shown sample's pose is, on average; ceiling: the lowest of the "
+               "test); unseen by both: the covered pixels that neither shown sample (the newest, the one before it) "
+               "saw; both filled: the mean PSNR had those pixels been as good as the seen ones, what a second "
+               "viewpoint could add at no cost (issue 13's item 4); pose age: how old the newest shown sample's pose "
+               "is, on average; ceiling: the lowest of the "
                "frames' references' noise ceilings.")
     if unmet:
         caption += f" The references of {', '.join(unmet)} fall short of the ceiling margin: their figures are bounded by it."
