@@ -4,7 +4,7 @@
 //   srssis    the SRSSIS client's per-frame work, from the app's own pipeline (web/pipeline.js):
 //             SuperResolutionPass (forward pass, joint bilateral + outer filter of two decoded
 //             samples, MSAA as the app configures it) into its MSAA target, then PresentPass.
-//   srssis_prepass (only when asked for) the same after a depth pre-pass: only the front-most
+//   srssis_prepass the same after a depth pre-pass: only the front-most
 //             fragments shaded, at the cost of a second raster of the scene.
 //   srssis_no_history the same without reading the display history (HistoryPass), as the paper's
 //             client: what reading it costs each frame.
@@ -46,7 +46,7 @@ export const METHODS = {
   standard: 'three.js MeshStandardMaterial, 8 shadowed lights',
   standard_static: 'three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps',
 };
-const DEFAULT_METHODS = ['srssis', 'srssis_no_history', 'history_update', 'unlit', 'standard'];
+const DEFAULT_METHODS = ['srssis', 'srssis_prepass', 'srssis_no_history', 'history_update', 'unlit', 'standard'];
 
 // One scene's three clients on the page's renderer.
 class Bench {

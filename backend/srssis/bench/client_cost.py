@@ -22,7 +22,7 @@ METHODS = {
     "standard": "three.js MeshStandardMaterial, 8 shadowed lights",
     "standard_static": "three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps",
 }
-DEFAULT_METHODS = ("srssis", "srssis_no_history", "history_update", "unlit", "standard")
+DEFAULT_METHODS = ("srssis", "srssis_prepass", "srssis_no_history", "history_update", "unlit", "standard")
 
 
 def open_page(page, server: str, scene: str):
