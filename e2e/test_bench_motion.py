@@ -42,7 +42,9 @@ def test_every_method_has_a_finite_row(bench):
         assert 0.5 < row["seen_fraction"] <= 1 and (row["spp"], row["rate"], row["latency_ms"]) == (16, 4.0, 250.0)
         # the pixels neither shown sample saw are among those the newest did not (all of them for the one frame shown)
         neither, unseen = row["unseen_by_both_fraction"], 1 - row["seen_fraction"]
-        assert 0 <= neither <= unseen + 1e-9 and (neither == pytest.approx(unseen) if method == motion.PIXEL else True), row
+        assert 0 <= neither <= unseen + 1e-9, row
+        if method == motion.PIXEL:
+            assert neither == pytest.approx(unseen), row
         assert (neither > 0) == (row["psnr_unseen_by_both"] is not None) and math.isfinite(row["psnr_both_filled"]), row
     assert _row(results, motion.RAW, 2.0)["sample_width"] == 48 and _row(results, motion.PIXEL, 1.0)["sample_width"] == 96
 

@@ -46,7 +46,6 @@ export const METHODS = {
   standard: 'three.js MeshStandardMaterial, 8 shadowed lights',
   standard_static: 'three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps',
 };
-const DEFAULT_METHODS = ['srssis', 'srssis_prepass', 'srssis_no_history', 'history_update', 'unlit', 'standard'];
 
 // One scene's three clients on the page's renderer.
 class Bench {
@@ -57,6 +56,7 @@ class Bench {
 
   constructor(renderer, constants, shaders, sceneName, loaded, { shadowMapSize = 512 } = {}) {
     Object.assign(this, { renderer, sceneName, loaded, shadowMapSize });
+    this.defaultMethods = constants.client_cost.default_methods; // shared/constants.json, as the bench's
     this.pipeline = createPipeline({ renderer, scene: loaded, shaders, constants }); // the SRSSIS client, as the app's
     this.samples = this.pipeline.samples;
     this.baselines = new Baselines(loaded.gltf.scene, { shadowMapSize, background: this.pipeline.background });
@@ -126,7 +126,7 @@ class Bench {
     if (samples.newer) historyPass.update(this.renderer, this.camera, samples.newer, packPass.texture, srPass.uniforms.magnification.value);
   }
 
-  async measure({ frames = 20, rounds = 3, warmup = 3, methods = DEFAULT_METHODS } = {}) {
+  async measure({ frames = 20, rounds = 3, warmup = 3, methods = this.defaultMethods } = {}) {
     const timed = await timeMethods(this.renderer, (m) => this.draw(m), { methods, frames, rounds, warmup });
     const { width, height, scale } = this.config;
     const { lights, box } = this.baselines.standard;

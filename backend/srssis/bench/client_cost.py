@@ -11,6 +11,7 @@ from urllib.parse import urlencode
 
 import numpy as np
 
+from srssis import conventions
 from srssis.bench.rows import ClientRow
 
 METHODS = {
@@ -22,7 +23,7 @@ METHODS = {
     "standard": "three.js MeshStandardMaterial, 8 shadowed lights",
     "standard_static": "three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps",
 }
-DEFAULT_METHODS = ("srssis", "srssis_prepass", "srssis_no_history", "history_update", "unlit", "standard")
+DEFAULT_METHODS = tuple(conventions.constants()["client_cost"]["default_methods"])  # shared with the page
 
 
 def open_page(page, server: str, scene: str):

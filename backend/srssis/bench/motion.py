@@ -149,6 +149,9 @@ def shown_masks(buffers, samples: list[Sample], shown: Shown) -> tuple[np.ndarra
     return covered, seen, older
 
 
+SEEN, UNSEEN, UNSEEN_BY_BOTH, COVERED = range(4)  # Tally's sums and counts
+
+
 @dataclass
 class Tally:
     """Squared errors pooled over frames, for one method: all, seen and unseen pixels, and those that
@@ -181,7 +184,7 @@ class Tally:
         return psnr_from_mse(self.sums[which] / self.counts[which]) if self.counts[which] else math.nan
 
     def fraction(self, which: int) -> float:
-        return float(self.counts[which] / max(self.counts[3], 1))
+        return float(self.counts[which] / max(self.counts[COVERED], 1))
 
 
 # --- the simulation ------------------------------------------------------------------------------
@@ -307,9 +310,9 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
         rows.append(MotionRow(scene=view.scene, method=method, scale=scale, width=view.width, height=view.height,
                               sample_width=w, sample_height=h, spp=spp, rate=rate, latency_ms=1000 * latency, fps=fps,
                               frames=len(shown), psnr_mean=float(np.mean(tally.psnrs)), psnr_worst=tally.psnrs[worst],
-                              worst_time_s=shown[worst].time, psnr_seen=tally.pooled(0), psnr_unseen=tally.pooled(1),
-                              seen_fraction=tally.fraction(0), psnr_unseen_by_both=tally.pooled(2),
-                              unseen_by_both_fraction=tally.fraction(2), psnr_both_filled=float(np.mean(tally.filled)),
+                              worst_time_s=shown[worst].time, psnr_seen=tally.pooled(SEEN), psnr_unseen=tally.pooled(UNSEEN),
+                              seen_fraction=tally.fraction(SEEN), psnr_unseen_by_both=tally.pooled(UNSEEN_BY_BOTH),
+                              unseen_by_both_fraction=tally.fraction(UNSEEN_BY_BOTH), psnr_both_filled=float(np.mean(tally.filled)),
                               lag_ms=1000 * float(np.mean(lags)),
                               frame_psnr=list(tally.psnrs), frame_times_s=[x.time for x in shown],
                               ceiling=min(n["ceiling"] for n in refs), ref_spp=max(n["spp"] for n in refs),
