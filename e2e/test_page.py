@@ -85,7 +85,8 @@ def test_a_first_visit_says_what_is_happening(page, server, tmp_path, scene):
     status = page.evaluate("() => window.srssis.status")
     history = status["history"]
     assert history[:4] == ["loading", "connecting", "waiting", "first-frame"], history
-    assert history.index("refining") < history.index("converged"), history
+    # then refining until converged; a fast server's second frame can converge with no refining between
+    assert history[-1] == "converged" and set(history[4:-1]) <= {"refining"}, history
     assert re.match(r"converged: \d+ spp", status["text"]) and page.locator("#status").inner_text() == status["text"]
     lit = _luminance(page)
     print(f"{scene}: first view's mean luminance {lit:.1f}")
