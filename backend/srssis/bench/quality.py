@@ -42,15 +42,14 @@ from srssis.render.sampler import Sample, Sampler
 from srssis.twin.superres import SampleFrame, ViewBuffers, bilinear_irradiance
 from srssis.bench import upscale
 from srssis.bench.client import open_client, read_buffer, read_pixels, sample_message
-from srssis.bench.rows import (ACCUMULATED, DENOISED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME, SRSSIS,  # noqa: F401
-                               QualityRow)  # ACCUMULATED and the live natives: srssis.bench.live's
+from srssis.bench.rows import (ACCUMULATED, DENOISED, JITTERED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME,  # noqa: F401
+                               NO_HISTORY, SRSSIS, QualityRow)  # ACCUMULATED and the live natives: srssis.bench.live's
 from srssis.bench.video import transmit, transmit_irradiance
 
 SAMPLE_SEED = 11  # far from the references' seeds: a sample never repeats a reference's paths
 CEILING_MARGIN_DB = 6.0  # a reference's ceiling stands this far above the best figure it judges
 
 NO_MSAA, DIRECT = "srssis (no MSAA)", "srssis (direct estimate)"  # and SRSSIS, NATIVE, DENOISED (rows)
-NO_HISTORY, JITTERED = "srssis (no history)", "srssis jittered ×k² (history)"
 JITTERED_SCALES = (2, 4)  # the goals' magnifications: k² samples per view (36 at ×6 would double a quick bench's browser time)
 BILINEAR, BICUBIC, EASU = "bilinear irradiance", "bicubic radiance", "FSR 1 EASU radiance"
 

@@ -17,6 +17,7 @@ SERVER_NATIVE = "native radiance"
 # Table 1's methods the report names (srssis.bench.quality has them all; the live ones: srssis.bench.live)
 SRSSIS, NATIVE = "srssis", "native pixel streaming"
 DENOISED, ACCUMULATED = "srssis denoised", "srssis denoised + accumulated"
+NO_HISTORY, JITTERED = "srssis (no history)", "srssis jittered ×k² (history)"  # Table 1 at rest
 NATIVE_DENOISED, NATIVE_EQUAL_TIME = "native pixel streaming denoised", "native at equal server time"
 NATIVE_EQUAL_TIME_DENOISED = "native at equal server time, denoised"
 # the live variants in Tables 4 and 5 (srssis.bench.stream_cost): the streams, and the server's steps

@@ -8,11 +8,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from srssis.bench.report.markdown import (MISSING, Row, Section, captioned_table, fmt, fmt_scale, group_by, is_missing,
-                                          rows_of, unique)
+from srssis.bench.report.markdown import (MISSING, Row, Section, best_of, captioned_table, finite_mean, fmt, fmt_scale,
+                                          fmt_signed, group_by, is_missing, rows_of, unique)
 from srssis.bench.report.quality_table import quality_parts
-from srssis.bench.rows import (IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, NATIVE, NATIVE_DENOISED,
-                               NATIVE_EQUAL_TIME, NATIVE_STREAM, SERVER_ACCUMULATE, SERVER_DENOISE, SERVER_NATIVE,
+from srssis.bench.rows import (ACCUMULATED, DENOISED, IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM,
+                               JITTERED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME, NATIVE_STREAM, SERVER_ACCUMULATE, SERVER_DENOISE, SERVER_NATIVE,
                                SERVER_NATIVE_DENOISE, SERVER_PROBE_DENOISE, SERVER_PROBE_SAMPLE, SERVER_SAMPLE, SRSSIS,
                                BandwidthRow, FlickerRow, QualityRow)
 
@@ -41,12 +41,54 @@ def render_times(rows: list[QualityRow]) -> list[str]:
                            "equal time at this size.", header, body, labels=3)
 
 
+def _psnr(rows: list[Row], method: str) -> float:
+    return best_of(r.get("psnr") for r in rows if r.get("method") == method)
+
+
+def one_sample_gains(rows: list[QualityRow], results: Mapping) -> list[dict[str, Any]]:
+    """Per view and magnification with both a live row and a Table 1 row at rest: the live raw
+    sample's PSNR, and what denoised + accumulated, one sample of the view at Table 1's spp (the
+    better of raw and denoised) and the resting jitter cycle gain over it."""
+    rest = group_by(rows_of(results, "quality"), ("scene", "pose", "width", "height", "scale"))
+    gains = []
+    for key, live in group_by(rows, ("scene", "pose", "width", "height", "scale")).items():
+        raw, at_rest = _psnr(live, SRSSIS), rest.get(key, [])
+        if is_missing(raw) or not at_rest:
+            continue
+        gains.append({"scene": key[0], "pose": key[1], "scale": key[4], "raw": raw,
+                      "accumulated": _psnr(live, ACCUMULATED) - raw,
+                      "one_sample": best_of([_psnr(at_rest, SRSSIS), _psnr(at_rest, DENOISED)]) - raw,
+                      "cycle": _psnr(at_rest, JITTERED) - raw})
+    return gains
+
+
+def one_sample_bound(rows: list[QualityRow], results: Mapping) -> list[str]:
+    """Why a live sample's gain over raw has a ceiling: no sample of the view, however clean,
+    scores above Table 1's one sample at its spp; only the resting jitter cycle goes past it."""
+    gains = one_sample_gains(rows, results)
+    if not gains:
+        return []
+    columns = ("accumulated", "one_sample", "cycle")
+    body = [[g["scene"], g["pose"], fmt_scale(g["scale"]), fmt(g["raw"], 2), *(fmt_signed(g[c], 2) for c in columns)]
+            for g in gains]
+    for scale, g in group_by(gains, "scale").items():
+        body.append(["mean", MISSING, fmt_scale(scale), fmt(finite_mean(r["raw"] for r in g), 2),
+                     *(fmt_signed(finite_mean(r[c] for r in g), 2) for c in columns)])
+    sample_spp = unique(fmt(r.get("sample_spp")) for r in rows_of(results, "quality") if not is_missing(r.get("sample_spp")))
+    header = ["Scene", "Pose", "Scale", "srssis raw, live spp", "denoised + accumulated, gain",
+              f"one sample at {', '.join(sample_spp) or MISSING} spp (Table 1), gain", "jitter cycle at rest (Table 1), gain"]
+    return captioned_table("What a sample of the view can gain over the raw live sample (dB): Table 1's one sample at its spp, "
+                           "the better of raw and denoised, is about the most any one sample of the view gives through "
+                           "the client at this magnification; past it, only several samples of the view (the resting "
+                           "jitter cycle) go.", header, body, labels=3)
+
+
 def live_quality_parts(rows: list[QualityRow], results: Mapping) -> list[str]:
     caption = (f"Samples at the live spp ({fmt(live_spp(results, rows))}), against Table 1's references. "
                "denoised + accumulated: three earlier samples at poses approaching the view (sideways, 0.125 m apart), "
                "accumulated onto each other, then this one onto them, denoised; native at equal server time: the same "
                "path samples as the srssis sample; see the notes.")
-    return [caption, *quality_parts(rows, results), *render_times(rows)]
+    return [caption, *quality_parts(rows, results), *render_times(rows), *one_sample_bound(rows, results)]
 
 
 def flicker_parts(rows: list[FlickerRow], results: Mapping) -> list[str]:
