@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from srssis.bench import client_cost, flicker, live, quality
+from srssis.bench import client_cost, flicker, live, outer, quality
 from srssis.bench.rows import (NATIVE_EQUAL_TIME_DENOISED, IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, SERVER_ACCUMULATE,
                                SERVER_DENOISE, SERVER_NATIVE, SERVER_PROBE_DENOISE, SERVER_SAMPLE)
 
@@ -155,13 +155,22 @@ def test_streams_and_server_cost_of_every_live_variant(bench, scene):
 def test_outer_filter_table_covers_every_move_and_config(bench):
     _, results = bench
     rows = _rows(results, "outer", scene="cornell")
-    assert len(rows) == 4 * 2 * 2
+    assert len(rows) == len(outer.MOVES) * len(outer.CONFIGS) * 2 + len(outer.RESTED_MOVES) * len(outer.CONFIGS)
     for r in rows:
         assert 0 < r["seen_fraction"] < 1 and 0 <= r["engaged_fraction"] < 1
         assert r["outer"] or r["engaged_fraction"] == 0  # off, the ring never engages
     assert all(r["engaged_fraction"] > 0 for r in rows if r["outer"] and r["move"] == "1 m lateral")
-    lateral = {r["outer"]: r["psnr_unseen"] for r in rows if r["move"] == "1 m lateral" and r["config"].startswith("sample 90")}
+    lateral = {r["outer"]: r["psnr_unseen"] for r in rows if r["move"] == "1 m lateral" and r["config"] == "sample 90°, present 60°"}
     assert lateral[True] > lateral[False]  # the ring fills what the sample never saw
+
+
+def test_a_view_that_rested_before_the_move_keeps_what_its_jitter_cycle_gathered(bench):
+    _, results = bench
+    rows = {(r["move"], r["config"], r["outer"]): r for r in _rows(results, "outer", scene="cornell")}
+    for move in outer.RESTED_MOVES:
+        for config in outer.CONFIGS:
+            rested, moved = rows[move, outer.RESTED.format(config=config), True], rows[move, config, True]
+            assert rested["psnr"] > moved["psnr"] + 0.3, (move, config, rested["psnr"], moved["psnr"])
 
 
 @pytest.mark.parametrize("scene", ["cornell", "courtyard"])

@@ -110,6 +110,7 @@ def bench(
     motion_latency: Optional[float] = typer.Option(None, min=0, max=10, help="Motion table: seconds from a sample's start to its arrival (default 0.25)."),
     motion_frames: Optional[int] = typer.Option(None, min=1, max=240, help="Motion table: display frames judged along the path (default 6, 3 with --quick)."),
     motion_scales: Optional[str] = typer.Option(None, help="Motion table: magnifications, comma-separated (default 2,4; 2 with --quick)."),
+    motion_seconds: Optional[float] = typer.Option(None, min=0.5, max=60, help="Motion table: seconds of the bench path (default 4, 1 with --quick)."),
     out: Path = typer.Option(Path("bench-out"), help="Where report.md, results.json, plots and grids go."),
 ) -> None:
     """The paper's Tables 1–5 and latency, every method beside its baselines, on one machine."""
@@ -121,7 +122,8 @@ def bench(
         raise SrssisError(f"--table: {', '.join(sorted(set(table) - set(TABLES)))} is not one of {', '.join(TABLES)}")
     given = {k: v for k, v in {"width": width, "height": height, "sample_spp": sample_spp, "live_spp": live_spp,
                                "motion_rate": motion_rate, "motion_latency": motion_latency, "motion_frames": motion_frames,
-                               "motion_scales": _scales(motion_scales) if motion_scales else None}.items() if v is not None}
+                               "motion_scales": _scales(motion_scales) if motion_scales else None,
+                               "motion_seconds": motion_seconds}.items() if v is not None}
     common = dict(poses_file=poses, pose_names=list(pose), scales=_scales(scales), direct=direct,
                   outer_scenes=list(outer_scene) or None, tables=list(table) or None, **given)
     settings = Settings.quick_defaults(list(scene), out, **common) if quick else Settings(scenes=list(scene), out=out, **common)

@@ -1,7 +1,11 @@
 """The outer filter on and off after the camera moved away from the sample's viewpoint (the
 paper's Table 2): PSNR over the whole frame, over the pixels the sample saw and over those it did
 not, and the fraction of pixels where the outer ring engaged (from the NumPy twin, which matches
-the shader to 1/255, on the client's own G-buffer)."""
+the shader to 1/255, on the client's own G-buffer).
+
+After the translations (RESTED_MOVES) the table also judges a view that rested where the sample
+was taken, the display there while the jitter cycle of a resting live session came (history on),
+and then moved to the present camera in one step: the display history's gain across a move."""
 
 from __future__ import annotations
 
@@ -11,6 +15,7 @@ from dataclasses import replace
 import numpy as np
 
 from srssis.camera import Camera
+from srssis.render import jitter
 from srssis.bench.metrics import mse, psnr, psnr_from_mse
 from srssis.bench.rows import OuterRow
 from srssis.twin.superres import OUTER, Params, filter_sample, seen_by_sample
@@ -47,10 +52,38 @@ MOVES = {
     "15° rotation": lambda c: _yawed(c, -15.0),
     "20° rotation": lambda c: _yawed(c, -20.0),
 }
+RESTED_MOVES = ("1 m lateral", "1 m backward")  # also judged after the view rested where the sample was taken
+RESTED = "{config}, rested there (jitter cycle, history)"
 
 
 def _masked_psnr(image: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
     return psnr_from_mse(mse(image[mask], ref[mask])) if mask.any() else math.nan
+
+
+def masks_of(page, sample, received, mapping, params: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Covered, seen by the sample, and outer ring engaged (from the twin), on the page's own G-buffer."""
+    buffers, frame = view_buffers(page), sample_frame(sample, received, mapping)
+    _, classes = filter_sample(buffers, frame, SAMPLE_SCALE, params)
+    return np.flipud(buffers.covered), np.flipud(seen_by_sample(buffers, frame)), np.flipud(classes == OUTER)
+
+
+def rested_then_moved(page, sampler, view: View, before: Camera, present: Camera, sample_camera: Camera, w: int, h: int,
+                      spp: int, seed: int, codec_name: str) -> tuple[np.ndarray, tuple, tuple]:
+    """A user who rested at `before` (the display there) while a jitter cycle of samples came, as
+    a live session sends it, then moved to `present` in one step: the page's image there, with the
+    display history on and the outer filter on, and the last sample's (sample, received, mapping)."""
+    aspect = view.width / view.height
+    page.evaluate("() => window.srssis.clearSamples()")
+    page.evaluate("(c) => window.srssis.setCamera(c)", before.with_aspect(aspect).model_dump())
+    page.evaluate("(o) => window.srssis.setOptions(o)", {"history": True, "outer": True})
+    for k, offset in enumerate(jitter.sequence(jitter.cells(SAMPLE_SCALE))):
+        sample = render_sample(sampler, view, sample_camera.with_jitter(offset), w, h, spp, seed + 1 + k,
+                               footprint=jitter.footprint(SAMPLE_SCALE))
+        message, received, mapping, _ = streamed_sample(sample, view.scene, codec_name)
+        page.evaluate("(m) => window.srssis.loadSample(m)", message)
+        page.evaluate("() => window.srssis.renderFrame()")
+    page.evaluate("(c) => window.srssis.setCamera(c)", present.with_aspect(aspect).model_dump())
+    return redraw(page), (sample, received, mapping)
 
 
 def measure(page, server: str, sampler, view: View, spp: int, seed: int, codec_name: str, ref_spp: int,
@@ -70,10 +103,12 @@ def measure(page, server: str, sampler, view: View, spp: int, seed: int, codec_n
             message, received, mapping, _ = streamed_sample(sample, view.scene, codec_name)
             images[(config, True)] = show_samples(page, view.scene, [message], outer=True)
             images[(config, False)] = redraw(page, outer=False)
-            buffers, frame = view_buffers(page), sample_frame(sample, received, mapping)
-            _, classes = filter_sample(buffers, frame, SAMPLE_SCALE, params)
-            covered = np.flipud(buffers.covered)
-            masks[config] = (covered, np.flipud(seen_by_sample(buffers, frame)), np.flipud(classes == OUTER))
+            masks[config] = masks_of(page, sample, received, mapping, params)
+            if move in RESTED_MOVES:
+                rested = RESTED.format(config=config)
+                images[(rested, True)], last = rested_then_moved(page, sampler, view, sample_pose(present.camera),
+                                                                 present.camera, camera, w, h, spp, seed, codec_name)
+                masks[rested] = masks_of(page, *last, params)
         best = lambda ref: max(psnr(image, ref) for image in images.values())  # noqa: E731
         ref, noise = adequate_reference(present, ref_spp, ref_spp_max, best, sampler=sampler)
         for (config, outer), image in images.items():
