@@ -113,7 +113,7 @@ def approach_history(sampler: Sampler, camera: Camera, width: int, height: int, 
 
 def accumulated(sample: Sample, history: History | None) -> Sample:
     """The sample accumulated onto `history` and denoised: what LocalRenderer.sample streams."""
-    prior = None if history is None else reproject(history, sample.position, sample.normal, sample.valid)
+    prior = None if history is None else reproject(history, sample.camera, sample.position, sample.normal, sample.valid)
     return replace(sample, prior=prior, denoiser=denoise.OIDN)
 
 

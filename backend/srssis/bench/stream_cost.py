@@ -71,7 +71,7 @@ def chained(samples: list[Sample]) -> tuple[list[Sample], list[float]]:
     out, ms, history = [], [], None
     for sample in samples:
         t0 = time.perf_counter()
-        prior = None if history is None else reproject(history, sample.position, sample.normal, sample.valid)
+        prior = None if history is None else reproject(history, sample.camera, sample.position, sample.normal, sample.valid)
         acc = replace(sample, prior=prior, denoiser=denoise.OIDN)
         acc.accumulated  # the blend
         ms.append(0.0 if history is None else 1000 * (time.perf_counter() - t0))

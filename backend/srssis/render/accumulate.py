@@ -8,8 +8,10 @@ pixel-centre world positions into the previous camera, bilinear over the four te
 each tap kept only where its depth and normal agree: a disocclusion or a new surface has no
 history), then blends it with its own estimate in proportion to paths per pixel (`blend`): an
 exponential average whose history counts for at most `max_history_spp` paths (the floor that
-keeps resampling blur and lag bounded, as SVGF-style accumulators do). Below that cap, a camera
-at rest gives exactly the progressive average of all its samples.
+keeps resampling blur and lag bounded, as SVGF-style accumulators do), and for at most
+`motion_history_spp` once the camera moved: every move resamples the history, and the blur
+compounds sample after sample. Below the cap, a camera at rest gives exactly the progressive
+average of all its samples.
 
 Plain arrays in and out (`History`, `Prior`), so a render worker elsewhere can do it too.
 """
@@ -84,9 +86,22 @@ def tap_agrees(history: History, rows, cols, expected_depth, normal) -> np.ndarr
     return inside & history.valid[r, c] & close & facing
 
 
-def reproject(history: History, position: np.ndarray, normal: np.ndarray, valid: np.ndarray) -> Prior:
-    """The history seen from a new sample's pixels (their world positions, normals, validity).
-    A pixel whose centre ray found no surface (valid from a jittered path's hit) has none."""
+def at_rest(history: History, camera: Camera) -> bool:
+    """Whether `camera` views from where the history's did (its pose and FOV; a jitter of the
+    sample grid is still the same view)."""
+    return bool(np.allclose(history.camera.matrix, camera.matrix, rtol=0, atol=1e-6)) and history.camera.fov == camera.fov
+
+
+def history_cap(history: History, camera: Camera) -> float:
+    """The paths a reprojected history may count for: max_history_spp at rest, motion_history_spp
+    once the camera moved (each move resamples the history bilinearly, and the blur compounds)."""
+    s = settings()
+    return s["max_history_spp"] if at_rest(history, camera) else s["motion_history_spp"]
+
+
+def reproject(history: History, camera: Camera, position: np.ndarray, normal: np.ndarray, valid: np.ndarray) -> Prior:
+    """The history seen from a new sample's pixels (its camera; their world positions, normals,
+    validity). A pixel whose centre ray found no surface (valid from a jittered path's hit) has none."""
     valid = valid & (np.linalg.norm(normal, axis=-1) > 0.5)
     rows, cols, weights, expected = _taps(history, position.astype(np.float64))
     keep = tap_agrees(history, rows, cols, expected, normal) & valid[..., None]
@@ -98,7 +113,7 @@ def reproject(history: History, position: np.ndarray, normal: np.ndarray, valid:
     norm = np.where(found, total, 1.0)[..., None]
     irradiance = ((wk[..., None] * history.irradiance[r, c]).sum(-2) / norm).astype(np.float32)
     length = np.where(found, (wk * history.length[r, c]).sum(-1) / norm[..., 0], 0.0)
-    length = np.minimum(length, settings()["max_history_spp"]).astype(np.float32)
+    length = np.minimum(length, history_cap(history, camera)).astype(np.float32)
     irradiance[~found] = 0
     return Prior(irradiance, length)
 

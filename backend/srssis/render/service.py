@@ -108,7 +108,7 @@ class LocalRenderer:
             sample = sampler.render(job.camera, job.width, job.height, job.spp, job.seed, max_depth=job.max_depth,
                                     footprint=job.footprint)
             if history is not None:
-                sample.prior = reproject(history, sample.position, sample.normal, sample.valid)
+                sample.prior = reproject(history, sample.camera, sample.position, sample.normal, sample.valid)
         elif (previous.camera != sample_camera(job.camera, job.width, job.height)
                 or (previous.width, previous.height, previous.max_depth, previous.footprint)
                 != (job.width, job.height, job.max_depth, job.footprint)):

@@ -38,7 +38,7 @@ def test_a_resting_camera_accumulates_the_exact_progressive_average(sampler):
     for seed in range(4):
         s = sampler.render(camera(), W, H, spp=4, seed=seed)
         if history is not None:
-            s.prior = reproject(history, s.position, s.normal, s.valid)
+            s.prior = reproject(history, s.camera, s.position, s.normal, s.valid)
         samples.append(s)
         history = History.of(s)
     last = samples[-1]
@@ -73,7 +73,7 @@ def test_a_moved_camera_resets_history_exactly_where_the_depth_test_fails(sample
     before = sampler.render(camera(0.0), W, H, spp=8, seed=1)
     after = sampler.render(camera(0.6), W, H, spp=8, seed=2)
     history = History.of(before)
-    prior = reproject(history, after.position, after.normal, after.valid)
+    prior = reproject(history, after.camera, after.position, after.normal, after.valid)
     rejected = _expected_rejection(history, after)
     uncovered = rejected & after.valid & (np.abs(after.position[..., 2] + 2) < 1e-3)  # wall pixels the box hid
     assert uncovered.sum() >= 10, "the move must uncover some of the wall"
@@ -91,15 +91,29 @@ def test_history_counts_for_at_most_max_history_spp(sampler):
     history = History.of(s)
     long = History(history.camera, history.irradiance, np.full_like(history.length, 1e6), history.depth,
                    history.normal, history.valid)
-    prior = reproject(long, s.position, s.normal, s.valid)
+    prior = reproject(long, s.camera, s.position, s.normal, s.valid)
     assert prior.length.max() == accumulate.settings()["max_history_spp"]
+
+
+def test_a_moved_camera_counts_history_for_at_most_motion_history_spp_and_a_jittered_one_is_at_rest(sampler):
+    s = sampler.render(camera(), W, H, spp=4, seed=3)
+    history = History.of(s)
+    long = History(history.camera, history.irradiance, np.full_like(history.length, 1e6), history.depth,
+                   history.normal, history.valid)
+    moved = sampler.render(camera(0.05), W, H, spp=4, seed=4)
+    cap = accumulate.settings()["motion_history_spp"]
+    assert cap < accumulate.settings()["max_history_spp"]
+    assert reproject(long, moved.camera, moved.position, moved.normal, moved.valid).length.max() == cap
+    assert not accumulate.at_rest(long, camera().model_copy(update={"fov": 61.0}))
+    assert accumulate.at_rest(long, camera().with_jitter((0.25, -0.25)))
+    assert accumulate.history_cap(long, camera().with_jitter((0.25, -0.25))) == accumulate.settings()["max_history_spp"]
 
 
 def test_invalid_pixels_have_no_history_and_no_nan(sampler):
     s = sampler.render(Camera.look_at((0, 0, 3), (0, 3, -2), fov=60, aspect=W / H), W, H, spp=4, seed=4)  # sky above
     assert (~s.valid).any()
     history = History.of(s)
-    prior = reproject(history, s.position, s.normal, s.valid)
+    prior = reproject(history, s.camera, s.position, s.normal, s.valid)
     acc, length = blend(s.raw_irradiance, s.valid, s.spp, prior)
     assert np.all(np.isfinite(acc)) and np.all(acc[~s.valid] == 0) and np.all(length[~s.valid] == 0)
 
