@@ -30,6 +30,7 @@ def bench(tmp_path_factory):
     run = subprocess.run([srssis, "bench", "--quick", "--scene", "cornell", "--scene", str(ROOT / "examples/courtyard.glb"),
                           "--poses", str(ROOT / "examples/courtyard.poses.json"), "--scales", ",".join(f"{s:g}" for s in SCALES),
                           *(a for t in TABLES for a in ("--table", t)),
+                          "--outer-scene", "cornell",  # Table 2 on one scene: its tests read cornell's (a CI-time cut)
                           "--out", str(out)],
                          capture_output=True, text=True, timeout=900)
     assert run.returncode == 0, run.stderr[-4000:]
