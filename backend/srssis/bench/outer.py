@@ -15,11 +15,11 @@ from dataclasses import replace
 import numpy as np
 
 from srssis.camera import Camera
-from srssis.render import jitter
 from srssis.bench.metrics import mse, psnr, psnr_from_mse
 from srssis.bench.rows import OuterRow
 from srssis.twin.superres import OUTER, Params, filter_sample, seen_by_sample
-from srssis.bench.quality import View, adequate_reference, open_view, redraw, render_sample, sample_frame, show_samples, streamed_sample, view_buffers
+from srssis.bench.quality import (View, adequate_reference, jitter_cycle, open_view, redraw, render_sample, sample_frame,
+                                  show_samples, streamed_sample, view_buffers)
 
 SAMPLE_SCALE = 2  # the sample has half the present resolution, as in the paper
 PRESENT_FOV = 60.0
@@ -76,14 +76,13 @@ def rested_then_moved(page, sampler, view: View, before: Camera, present: Camera
     page.evaluate("() => window.srssis.clearSamples()")
     page.evaluate("(c) => window.srssis.setCamera(c)", before.with_aspect(aspect).model_dump())
     page.evaluate("(o) => window.srssis.setOptions(o)", {"history": True, "outer": True})
-    for k, offset in enumerate(jitter.sequence(jitter.cells(SAMPLE_SCALE))):
-        sample = render_sample(sampler, view, sample_camera.with_jitter(offset), w, h, spp, seed + 1 + k,
-                               footprint=jitter.footprint(SAMPLE_SCALE))
-        message, received, mapping, _ = streamed_sample(sample, view.scene, codec_name)
+    cycle = jitter_cycle(sampler, view, sample_camera, w, h, SAMPLE_SCALE, spp, seed, codec_name)
+    for _, (message, *_) in cycle:
         page.evaluate("(m) => window.srssis.loadSample(m)", message)
         page.evaluate("() => window.srssis.renderFrame()")
     page.evaluate("(c) => window.srssis.setCamera(c)", present.with_aspect(aspect).model_dump())
-    return redraw(page), (sample, received, mapping)
+    last, (_, received, mapping, _) = cycle[-1]
+    return redraw(page), (last, received, mapping)
 
 
 def measure(page, server: str, sampler, view: View, spp: int, seed: int, codec_name: str, ref_spp: int,

@@ -133,16 +133,22 @@ def show_in_turn(page, messages: list[dict], **options) -> np.ndarray:
     return redraw(page)
 
 
+def jitter_cycle(sampler: Sampler, view: View, camera: Camera, w: int, h: int, scale: float, spp: int, seed: int,
+                 codec_name: str) -> list[tuple[Sample, tuple[dict, np.ndarray, codec.Mapping, int]]]:
+    """The samples a resting live session sends of `camera` at this magnification (its jitter
+    cycle), each with what the client receives of it (streamed_sample)."""
+    cycle = []
+    for k, offset in enumerate(jitter.sequence(jitter.cells(scale))):
+        sample = render_sample(sampler, view, camera.with_jitter(offset), w, h, spp, seed + 1 + k, footprint=jitter.footprint(scale))
+        cycle.append((sample, streamed_sample(sample, view.scene, codec_name)))
+    return cycle
+
+
 def jittered_case(page, sampler: Sampler, view: View, camera: Camera, w: int, h: int, scale: float, spp: int, seed: int,
                   codec_name: str) -> tuple[np.ndarray, int]:
     """A resting view's jitter cycle at this magnification, shown in turn: (image, mean bytes per frame)."""
-    messages, sizes = [], []
-    for k, offset in enumerate(jitter.sequence(jitter.cells(scale))):
-        sample = render_sample(sampler, view, camera.with_jitter(offset), w, h, spp, seed + 1 + k, footprint=jitter.footprint(scale))
-        message, _, _, size = streamed_sample(sample, view.scene, codec_name)
-        messages.append(message)
-        sizes.append(size)
-    return show_in_turn(page, messages, history=True), int(np.mean(sizes))
+    streamed = [s for _, s in jitter_cycle(sampler, view, camera, w, h, scale, spp, seed, codec_name)]
+    return show_in_turn(page, [s[0] for s in streamed], history=True), int(np.mean([s[3] for s in streamed]))
 
 
 def view_buffers(page) -> ViewBuffers:
