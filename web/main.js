@@ -56,6 +56,7 @@ window.srssis = {
   renderFrame: () => app.requestFrame({ full: true }),
   readPixels: () => app.pipeline.readPixels(...app.size()),
   readBuffer: (name) => app.pipeline.readBuffer(app.camera, name),
+  readComposed: (name, offset) => app.pipeline.readComposed(app.camera, name, offset),
   readSampleBuffers: (which) => app.pipeline.readSampleBuffers(which),
   readHistory: (filtered = false) => app.pipeline.readHistory(filtered),
   connect: (options) => shown(app.connect(options), 'live'),

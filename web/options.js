@@ -39,6 +39,7 @@ function spec(constants, protocol, defaultScene) {
     ui: ['ui', 'flag', true],
     outer: ['outer', 'flag', constants.superres.outer],
     interp: ['interpolate', 'flag', constants.superres.interpolate],
+    centres: ['centres', 'flag', constants.superres.centres], // with MSAA: shade pixel centres once, resolve MSAA from them (centres.glsl)
     history: ['history', 'flag', constants.history.enabled], // the display-resolution irradiance history (HistoryPass)
   };
 }

@@ -170,6 +170,17 @@ class Pipeline {
     return { width, height, data: toBase64(this.srPass.read(this.renderer, camera, OUTPUT[name])) };
   }
 
+  // The MSAA pass over centre-shaded colours (SuperResolutionPass `centres`), one output read at pixel
+  // centres without MSAA: the centres shaded from the camera, the fragments from it moved by `offset`
+  // pixels (x right, y up), so that every fragment lies off its centre as an MSAA sample does.
+  readComposed(camera, name, [dx, dy] = [0.3, 0.15]) {
+    const { width, height } = this.srPass.readTarget;
+    const moved = camera.clone();
+    moved.setViewOffset(width, height, dx, -dy, width, height); // its window from the top left
+    const data = this.srPass.readComposed(this.renderer, moved, camera, OUTPUT[name]);
+    return { width, height, data: toBase64(data) };
+  }
+
   // A sample's decoded irradiance and G-buffer ('newer' or 'older'), rows bottom-up, and its meta.
   readSampleBuffers(which = 'newer') {
     const frame = this.samples[which];

@@ -40,12 +40,17 @@ import { rendererInfo, timeMethods } from './timing.js';
 export const METHODS = {
   srssis: 'srssis (SR + present)',
   srssis_prepass: 'srssis (SR + present), depth pre-pass',
+  srssis_forward: 'srssis (SR + present), every MSAA fragment shaded',
+  srssis_centres: 'srssis (SR + present), shaded at pixel centres, MSAA resolved from them',
   srssis_no_history: 'srssis (SR + present), display history not read',
   history_update: 'history update pass (once per sample)',
   unlit: 'unlit albedo forward',
   standard: 'three.js MeshStandardMaterial, 8 shadowed lights',
   standard_static: 'three.js MeshStandardMaterial, 8 shadowed lights, static shadow maps',
 };
+
+// the methods that set the SR pass's `centres`; the others draw as the app is configured
+const CENTRES = { srssis_forward: false, srssis_centres: true };
 
 // One scene's three clients on the page's renderer.
 class Bench {
@@ -112,12 +117,16 @@ class Bench {
     if (!method.startsWith('srssis')) return this.baselines.draw(r, method, this.camera);
     r.toneMapping = THREE.NoToneMapping; // the app leaves three.js's defaults
     r.shadowMap.enabled = false;
-    this.pipeline.srPass.setPrepass(method === 'srssis_prepass'); // render state only: no new program
+    const sr = this.pipeline.srPass;
+    sr.setPrepass(method === 'srssis_prepass'); // render state only: no new program
+    const centres = sr.centres;
+    if (method in CENTRES) sr.centres = CENTRES[method];
     const history = this.pipeline.historyPass.uniforms.historyOn;
     const on = history.value;
     if (method === 'srssis_no_history') history.value = false; // a uniform: no new program
     this.pipeline.drawFinal({ camera: this.camera, alpha: this.alpha }); // view 'final', no live session
     history.value = on;
+    sr.centres = centres;
   }
 
   // The history takes the newest sample in again (the weights grow to their cap: the same work).

@@ -6,6 +6,11 @@
 // surface is shaded (the same image: the same vertex shader, its gl_Position invariant). Measured
 // in SwiftShader (Table 3) it costs more than the overdraw it saves in every bench scene: there the
 // raster, not the shading of hidden fragments, dominates what a second pass adds.
+// `centres` (shared/constants.json superres.centres): with MSAA, the scene is shaded once per pixel
+// at its centre into a target without MSAA (colour, surface, irradiance), then drawn into the MSAA
+// target by programs of the same shader with COMPOSE and none of the SR maths: a fragment takes its
+// own centre's colour where that centre saw its surface, else its own material lit by a
+// neighbouring centre's irradiance (centres.glsl).
 import * as THREE from 'three';
 import { shaderSource } from '../shaders.js';
 import { readTargetFloats } from '../readback.js';
@@ -13,7 +18,9 @@ import { floatTarget } from './targets.js';
 import { mergedMeshes } from './merge.js';
 
 // uv: (u, v, material index, 1); uv_derivatives: (dFdx(uv), dFdy(uv)), for the twin of the albedo's taps
-export const OUTPUT = { colour: 0, position: 1, normal: 2, albedo: 3, emissive: 4, irradiance: 5, filter: 6, uv: 7, uv_derivatives: 8 };
+// centre: (the chosen centre's offset in pixels, how: centres.glsl CENTRE_*), COMPOSE programs only;
+// inverse_depth: (1 / view depth, its dFdx, dFdy)
+export const OUTPUT = { colour: 0, position: 1, normal: 2, albedo: 3, emissive: 4, irradiance: 5, filter: 6, uv: 7, uv_derivatives: 8, centre: 9, inverse_depth: 10 };
 
 const PARAM_UNIFORMS = {
   sigma: 'sigma',
@@ -31,6 +38,10 @@ const PARAM_UNIFORMS = {
   texture_taps: 'textureTaps',
   texture_texels_per_tap: 'textureTexelsPerTap',
   texture_lod_bias: 'textureLodBias',
+  centre_depth_tolerance: 'centreDepthTolerance',
+  centre_slope_tolerance: 'centreSlopeTolerance',
+  centre_uv_tolerance: 'centreUvTolerance',
+  centre_normal_cos: 'centreNormalCos',
 };
 
 // The samples' uniforms, index 0 the newer, 1 the older (superres.frag.glsl).
@@ -43,6 +54,7 @@ function sampleUniforms() {
   });
   for (const name of Object.values(PARAM_UNIFORMS)) u[name] = { value: 0 };
   u.ringOffsets = { value: new Array(32).fill(0) };
+  Object.assign(u, { centreColour: { value: null }, centreSurface: { value: null }, centreIrradiance: { value: null } });
   return u;
 }
 
@@ -74,15 +86,19 @@ export class SuperResolutionPass {
     [this.vertexShader, this.fragmentShader, this.depthShader] = SuperResolutionPass.shaders.map((n) => shaderSource(shaders, n, SuperResolutionPass));
     this.uniforms = { ...sampleUniforms(), ...historyUniforms };
     this.prepass = false;
+    this.centres = false;
     this.materials = new Map(); // glTF material -> its ShaderMaterial
+    this.composeMaterials = new Map(); // glTF material -> its ShaderMaterial with COMPOSE (centres)
     this.depthMaterials = new Map(); // side -> the pre-pass's material
     this.view = new THREE.Scene(); // the SR shader's meshes
     this.depthView = new THREE.Scene(); // the same geometry, the pre-pass's materials
+    this.composeView = new THREE.Scene(); // the same geometry, the COMPOSE materials
     this.geometries = [];
     for (const { geometry, source, matrix, merged } of mergedMeshes(scene)) {
       if (merged) this.geometries.push(geometry);
       const material = this.materialFor(source);
-      [[this.view, material], [this.depthView, this.depthMaterialFor(material.side)]].forEach(([view, m]) => {
+      const views = [[this.view, material], [this.depthView, this.depthMaterialFor(material.side)], [this.composeView, this.materialFor(source, true)]];
+      views.forEach(([view, m]) => {
         const mesh = new THREE.Mesh(geometry, m);
         mesh.matrixAutoUpdate = false;
         mesh.matrix.copy(matrix);
@@ -90,9 +106,9 @@ export class SuperResolutionPass {
         view.add(mesh);
       });
     }
-    this.view.updateMatrixWorld(true);
-    this.depthView.updateMatrixWorld(true);
+    [this.view, this.depthView, this.composeView].forEach((v) => v.updateMatrixWorld(true));
     this.target = null;
+    this.centreTargets = new Map(); // an MSAA target -> the target its centres are shaded into
     this.readTarget = null;
     this.setSize(1, 1, 4);
   }
@@ -106,20 +122,24 @@ export class SuperResolutionPass {
     return this.depthMaterials.get(side);
   }
 
-  // One ShaderMaterial per glTF material; the sample uniforms are the same objects in all of them.
-  materialFor(source) {
-    if (!this.materials.has(source)) {
+  // One ShaderMaterial per glTF material (and one with COMPOSE); the sample uniforms are the same
+  // objects in all of them.
+  materialFor(source, compose = false) {
+    const materials = compose ? this.composeMaterials : this.materials;
+    if (!materials.has(source)) {
       const emissive = (source.emissive || new THREE.Color(0, 0, 0)).clone().multiplyScalar(source.emissiveIntensity ?? 1);
-      this.materials.set(source, new THREE.ShaderMaterial({
+      materials.set(source, new THREE.ShaderMaterial({
         glslVersion: THREE.GLSL3,
         vertexShader: this.vertexShader,
         fragmentShader: this.fragmentShader,
         side: source.side,
-        defines: { HAS_MAP: source.map ? 1 : 0, HAS_EMISSIVE_MAP: source.emissiveMap ? 1 : 0, NORMAL_SQUARINGS: squarings(this.uniforms.normalPower.value) }, // a program per kind: no masked texture code
-        depthWrite: !this.prepass, // the pre-pass wrote the depth; depth test <= keeps its surfaces
+        defines: { // a program per kind: no masked texture code
+          HAS_MAP: source.map ? 1 : 0, HAS_EMISSIVE_MAP: source.emissiveMap ? 1 : 0, NORMAL_SQUARINGS: squarings(this.uniforms.normalPower.value), COMPOSE: compose ? 1 : 0,
+        },
+        depthWrite: compose || !this.prepass, // the pre-pass wrote the depth; depth test <= keeps its surfaces
         uniforms: {
           ...this.uniforms,
-          materialIndex: { value: this.materials.size }, // its place in this.materials (OUTPUT.uv)
+          materialIndex: { value: materials.size }, // its place in this.materials (OUTPUT.uv)
           baseColor: { value: (source.color || new THREE.Color(1, 1, 1)).clone() },
           hasMap: { value: !!source.map }, // (for readers of the materials: the shader has HAS_MAP)
           map: { value: source.map || null },
@@ -129,15 +149,17 @@ export class SuperResolutionPass {
         },
       }));
     }
-    return this.materials.get(source);
+    return materials.get(source);
   }
 
-  // The filter constants (PARAM_UNIFORMS' keys) and `prepass` (true: a depth pre-pass first).
+  // The filter constants (PARAM_UNIFORMS' keys), `prepass` (true: a depth pre-pass first) and
+  // `centres` (true: with MSAA, shade the pixel centres first, then resolve MSAA from them).
   setParams(params) {
     for (const [key, name] of Object.entries(PARAM_UNIFORMS)) {
       if (key in params) this.uniforms[name].value = params[key];
     }
     if ('prepass' in params) this.setPrepass(!!params.prepass);
+    if ('centres' in params) this.centres = !!params.centres;
     this.updateDerived();
   }
 
@@ -147,7 +169,7 @@ export class SuperResolutionPass {
     const u = this.uniforms;
     ringOffsets(u.outerDistancePx.value, u.magnification.value, u.ringOffsets.value);
     const sq = squarings(u.normalPower.value);
-    this.materials.forEach((m) => {
+    [...this.materials.values(), ...this.composeMaterials.values()].forEach((m) => {
       if (m.defines.NORMAL_SQUARINGS === sq) return;
       m.defines.NORMAL_SQUARINGS = sq;
       m.needsUpdate = true;
@@ -191,6 +213,8 @@ export class SuperResolutionPass {
     if (this.target && this.target.width === width && this.target.height === height && this.target.samples === msaaSamples) return;
     this.target?.dispose();
     this.readTarget?.dispose();
+    this.centreTargets.forEach((t) => t.dispose());
+    this.centreTargets.clear();
     this.target = this.forwardTarget(width, height, msaaSamples);
     this.readTarget = floatTarget(width, height, { depthBuffer: true });
     this.scaled?.dispose();
@@ -213,19 +237,47 @@ export class SuperResolutionPass {
     const w = Math.max(1, Math.round(width * scale)), h = Math.max(1, Math.round(height * scale));
     if (w >= width && h >= height) return this.target;
     if (this.scaled?.width !== w || this.scaled?.height !== h) {
+      this.centreTargets.get(this.scaled)?.dispose();
+      this.centreTargets.delete(this.scaled);
       this.scaled?.dispose();
       this.scaled = this.forwardTarget(w, h, samples);
     }
     return this.scaled;
   }
 
+  // The target, without MSAA, that an MSAA target's centres are shaded into: their colour and
+  // irradiance in half floats as the forward target's, their surface (outSurface) in floats.
+  centreTargetFor(target) {
+    if (!this.centreTargets.has(target)) {
+      const centre = new THREE.WebGLRenderTarget(target.width, target.height, {
+        type: THREE.HalfFloatType, count: 3, depthBuffer: true, minFilter: THREE.NearestFilter, magFilter: THREE.NearestFilter, generateMipmaps: false,
+      });
+      centre.textures[1].type = THREE.FloatType;
+      this.centreTargets.set(target, centre);
+    }
+    return this.centreTargets.get(target);
+  }
+
   render(renderer, camera, outputMode = OUTPUT.colour, target = this.target) {
+    if (!this.centres || !target.samples) return this.draw(renderer, camera, outputMode, target, this.view);
+    return this.compose(renderer, camera, camera, outputMode, target);
+  }
+
+  // The centres shaded from centreCamera, then the COMPOSE programs from camera into target.
+  compose(renderer, camera, centreCamera, outputMode, target) {
+    const centre = this.centreTargetFor(target);
+    this.draw(renderer, centreCamera, outputMode, centre, this.view);
+    [this.uniforms.centreColour.value, this.uniforms.centreSurface.value, this.uniforms.centreIrradiance.value] = centre.textures;
+    return this.draw(renderer, camera, outputMode, target, this.composeView);
+  }
+
+  draw(renderer, camera, outputMode, target, view) {
     this.uniforms.outputMode.value = outputMode;
     renderer.setRenderTarget(target);
     renderer.setClearColor(0x000000, 0);
     renderer.clear();
-    if (this.prepass) renderer.render(this.depthView, camera);
-    renderer.render(this.view, camera);
+    if (this.prepass && view === this.view) renderer.render(this.depthView, camera);
+    renderer.render(view, camera);
     renderer.setRenderTarget(null);
     return target.texture;
   }
@@ -236,8 +288,16 @@ export class SuperResolutionPass {
     return readTargetFloats(renderer, this.readTarget);
   }
 
+  // The COMPOSE programs' output at pixel centres (no MSAA), over centres shaded from centreCamera:
+  // from a camera offset by a fraction of a pixel, every fragment lies off its centre.
+  readComposed(renderer, camera, centreCamera, outputMode) {
+    this.compose(renderer, camera, centreCamera, outputMode, this.readTarget);
+    return readTargetFloats(renderer, this.readTarget);
+  }
+
   dispose() {
-    this.materials.forEach((m) => m.dispose());
+    [...this.materials.values(), ...this.composeMaterials.values()].forEach((m) => m.dispose());
+    this.centreTargets.forEach((t) => t.dispose());
     this.depthMaterials.forEach((m) => m.dispose());
     this.geometries.forEach((g) => g.dispose());
     this.target?.dispose();

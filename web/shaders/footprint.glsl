@@ -11,8 +11,15 @@ int tapCount(float texels) {
   return clamp(int(ceil(texels / textureTexelsPerTap)), 1, textureTaps);
 }
 
+// One trilinear lookup at the mip level of the footprint's longer axis: isotropic, as GL filters
+// without anisotropy (SwiftShader's anisotropic filtering takes up to 16 such lookups).
+vec3 footprintTap(sampler2D tex, vec2 uv, vec2 dx, vec2 dy) {
+  vec2 size = vec2(textureSize(tex, 0));
+  return textureLod(tex, uv, log2(max(max(length(dx * size), length(dy * size)), 1e-6))).rgb;
+}
+
 vec3 footprintMean(sampler2D tex, vec2 uv, vec2 dx, vec2 dy) {
-  if (textureTaps <= 1) return texture(tex, uv).rgb;
+  if (textureTaps <= 1) return textureGrad(tex, uv, dx, dy).rgb; // the derivatives given: valid off uniform control flow too
   vec2 size = vec2(textureSize(tex, 0));
   int nx = tapCount(length(dx * size));
   int ny = tapCount(length(dy * size));

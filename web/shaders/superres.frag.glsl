@@ -18,6 +18,7 @@ precision highp usampler2DArray;
 #include "footprint.glsl"
 #include "packing.glsl"
 #include "history.glsl"
+#include "centres.glsl"
 
 in vec3 vWorldPosition;
 in vec3 vWorldNormal;
@@ -58,11 +59,17 @@ uniform float historyFilterWeight; // what the filter's estimate counts for besi
 uniform float historySpp; // the newest sample's paths per texel: what one exact hit of it weighs
 
 // 0 colour, 1 world position, 2 normal, 3 albedo, 4 emissive, 5 irradiance, 6 filter class,
-// 7 (uv, material index, 1), 8 (dFdx(uv), dFdy(uv)): what the albedo's footprint taps start from
+// 7 (uv, material index, 1), 8 (dFdx(uv), dFdy(uv)): what the albedo's footprint taps start from,
+// 9 (the chosen centre's offset, how, the lighting centre as 3 (y + 1) + x + 1; COMPOSE only), 10 (inverse view depth, its dFdx and dFdy,
+// material index + 1); in COMPOSE programs 2, 7, 8 and 10 are the fragment's own, 0, 3 and 4 as it
+// is drawn, the others the chosen centre's
 uniform int outputMode;
 uniform int materialIndex;
 
 layout(location = 0) out vec4 outColor;
+// for COMPOSE, the centres' surface and irradiance (centres.glsl); targets without them drop them
+layout(location = 1) out vec4 outSurface;
+layout(location = 2) out vec4 outIrradiance;
 
 const int RING_TAPS = 16;
 uniform ivec2 ringOffsets[RING_TAPS]; // the two sparse diamonds, at the magnification's reach (twin: outer_offsets)
@@ -158,19 +165,34 @@ vec3 classColour(int cls) {
   return cls == FILTER_OUTER ? vec3(1.0, 0.55, 0.0) : (cls == FILTER_INNER ? vec3(0.1, 0.75, 0.2) : vec3(0.85, 0.1, 0.1));
 }
 
-void main() {
-  vec2 uvDx = dFdx(vUv), uvDy = dFdy(vUv); // in uniform control flow, before any branch
-  vec3 n = normalize(vWorldNormal) * (gl_FrontFacing ? 1.0 : -1.0);
-#if HAS_MAP
-  vec3 albedo = baseColor * footprintMean(map, vUv, uvDx, uvDy);
+// A texture over the pixel: the footprint's taps; in COMPOSE programs, which use it at edges only,
+// one trilinear lookup.
+vec3 materialTexel(sampler2D tex, vec2 uvDx, vec2 uvDy) {
+#if COMPOSE
+  return footprintTap(tex, vUv, uvDx, uvDy);
 #else
-  vec3 albedo = baseColor;
+  return footprintMean(tex, vUv, uvDx, uvDy);
+#endif
+}
+
+void materialAt(vec2 uvDx, vec2 uvDy, out vec3 albedo, out vec3 emissive) {
+#if HAS_MAP
+  albedo = baseColor * materialTexel(map, uvDx, uvDy);
+#else
+  albedo = baseColor;
 #endif
 #if HAS_EMISSIVE_MAP
-  vec3 emissive = emissiveColor * footprintMean(emissiveMap, vUv, uvDx, uvDy);
+  emissive = emissiveColor * materialTexel(emissiveMap, uvDx, uvDy);
 #else
-  vec3 emissive = emissiveColor;
+  emissive = emissiveColor;
 #endif
+}
+
+// The fragment shaded: the SR maths of both samples, the history, the material.
+vec4 shade(vec2 uvDx, vec2 uvDy, out vec3 irradiance) {
+  vec3 n = normalize(vWorldNormal) * (gl_FrontFacing ? 1.0 : -1.0);
+  vec3 albedo, emissive;
+  materialAt(uvDx, uvDy, albedo, emissive);
 
   // the newer sample (0), then the older (1) only where it is used: interpolation weighs it, or the
   // newer one found no support
@@ -196,6 +218,7 @@ void main() {
   }
 
   // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not
+  irradiance = irr;
   vec3 colour = emissive + albedo * irr;
   vec3 outValue = colour;
   if (outputMode == 1) outValue = vWorldPosition;
@@ -204,5 +227,32 @@ void main() {
   else if (outputMode == 4) outValue = emissive;
   else if (outputMode == 5) outValue = irr;
   else if (outputMode == 6) outValue = classColour(c1);
-  outColor = outputMode == 7 ? vec4(vUv, float(materialIndex), 1.0) : (outputMode == 8 ? vec4(uvDx, uvDy) : vec4(outValue, 1.0));
+  return outputMode == 7 ? vec4(vUv, float(materialIndex), 1.0) : (outputMode == 8 ? vec4(uvDx, uvDy) : vec4(outValue, 1.0));
+}
+
+void main() {
+  vec2 uvDx = dFdx(vUv), uvDy = dFdy(vUv); // in uniform control flow, before any branch
+  float inv = 1.0 / -(viewMatrix * vec4(vWorldPosition, 1.0)).z;
+  vec2 dinv = vec2(dFdx(inv), dFdy(inv));
+  float id = float(materialIndex + 1);
+  vec3 n = normalize(vWorldNormal) * (gl_FrontFacing ? 1.0 : -1.0);
+  vec4 own = outputMode == 10 ? vec4(inv, dinv, id) : (outputMode == 7 ? vec4(vUv, float(materialIndex), 1.0) : (outputMode == 2 ? vec4(n, 1.0) : vec4(uvDx, uvDy)));
+#if COMPOSE
+  // the MSAA pass over colours shaded at the centres (centres.glsl): no SR maths here. Its own
+  // centre's colour, else its own material (one trilinear lookup) lit by the chosen centre's irradiance.
+  ivec2 p = ivec2(gl_FragCoord.xy), chosen, light;
+  int how = resolveCentre(p, fragmentSurface(inv, dinv, vUv, uvDx, uvDy, id, n), chosen, light);
+  vec3 albedo, emissive;
+  materialAt(uvDx, uvDy, albedo, emissive);
+  vec4 lit = outputMode == 3 ? vec4(albedo, 1.0) : (outputMode == 4 ? vec4(emissive, 1.0) : vec4(emissive + albedo * texelFetch(centreIrradiance, light, 0).rgb, 1.0));
+  bool mine = how != CENTRE_OWN && (outputMode == 0 || outputMode == 3 || outputMode == 4);
+  ivec2 l = light - p + 1;
+  outColor = outputMode == 9 ? vec4(vec2(chosen - p), float(how), float(3 * l.y + l.x)) : (mine ? lit : texelFetch(centreColour, chosen, 0));
+#else
+  vec3 irradiance;
+  outColor = shade(uvDx, uvDy, irradiance);
+  outSurface = vec4(vUv, surfaceKey(id, n), inv);
+  outIrradiance = vec4(irradiance, 1.0);
+#endif
+  if (outputMode == 2 || outputMode == 7 || outputMode == 8 || outputMode == 10) outColor = own;
 }

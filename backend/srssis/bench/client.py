@@ -62,6 +62,13 @@ def read_buffer(page, name: str) -> np.ndarray:
     return floats(r["data"], r["width"], r["height"])
 
 
+def read_composed(page, name: str, offset=(0.3, 0.15)) -> np.ndarray:
+    """The MSAA pass over centre-shaded colours read at pixel centres: the centres from the page's
+    camera, the fragments from it moved by `offset` pixels (x right, y up); row 0 at the bottom."""
+    r = page.evaluate("([n, o]) => window.srssis.readComposed(n, o)", [name, list(offset)])
+    return floats(r["data"], r["width"], r["height"])
+
+
 def read_sample_buffers(page, which: str):
     r = page.evaluate("(w) => window.srssis.readSampleBuffers(w)", which)
     return floats(r["irradiance"], r["width"], r["height"]), floats(r["gbuffer"], r["width"], r["height"]), r["meta"]

@@ -17,6 +17,8 @@ from srssis.bench.rows import ClientRow
 METHODS = {
     "srssis": "srssis (SR + present)",
     "srssis_prepass": "srssis (SR + present), depth pre-pass",
+    "srssis_forward": "srssis (SR + present), every MSAA fragment shaded",
+    "srssis_centres": "srssis (SR + present), shaded at pixel centres, MSAA resolved from them",
     "srssis_no_history": "srssis (SR + present), display history not read",
     "history_update": "history update pass (once per sample)",
     "unlit": "unlit albedo forward",
