@@ -91,7 +91,7 @@ int resolveCentre(ivec2 p, Surface f, out ivec2 chosen, out ivec2 light) {
   bool ownSaw = own.x <= 1.0;
   float best = 1.0, nearest = own.y;
   bool found = false;
-  for (int k = 0; k < (ownSaw ? 0 : 8); k++) { // a loop: left where every own centre saw its fragment
+  for (int k = 0; k < (ownSaw ? 0 : 8); k++) { // a loop, which a GPU that skips idle lanes skips where every own centre saw its fragment (SwiftShader ran a one-turn loop masked)
     vec2 miss = centreMisses(p, NEIGHBOURS[k], f);
     if (found ? miss.x < best : miss.x <= best) { // ties: the first in NEIGHBOURS
       best = miss.x;
