@@ -38,6 +38,7 @@ export function createUi(app) {
   still.add({ sample: () => app.requestSample().catch(() => {}) }, 'sample').name('sample now');
   still.close();
   gui.add(o, 'msaa').name('MSAA 4x').onChange(set('msaa'));
+  gui.add(o, 'centres').name('MSAA from pixel centres').onChange(set('centres')); // cheaper in heavy scenes (docs/bench/client-cost.md)
   gui.add(o, 'motionFps', 0, 60, 1).name('fps while moving (0: full res)').onChange(set('motionFps'));
   const live = gui.addFolder('live session');
   live.add(o, 'mode', app.constants.stream.modes).name('mode (pixel = baseline)').onChange(reconnect('mode'));

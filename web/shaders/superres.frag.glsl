@@ -188,9 +188,9 @@ void materialAt(vec2 uvDx, vec2 uvDy, out vec3 albedo, out vec3 emissive) {
 #endif
 }
 
-// The fragment shaded: the SR maths of both samples, the history, the material.
-vec4 shade(vec2 uvDx, vec2 uvDy, out vec3 irradiance) {
-  vec3 n = normalize(vWorldNormal) * (gl_FrontFacing ? 1.0 : -1.0);
+// The fragment shaded (n: its normal, facing the camera): the SR maths of both samples, the
+// history, the material; outputs 0-6 (main writes the others).
+vec4 shade(vec2 uvDx, vec2 uvDy, vec3 n, out vec3 irradiance) {
   vec3 albedo, emissive;
   materialAt(uvDx, uvDy, albedo, emissive);
 
@@ -222,12 +222,11 @@ vec4 shade(vec2 uvDx, vec2 uvDy, out vec3 irradiance) {
   vec3 colour = emissive + albedo * irr;
   vec3 outValue = colour;
   if (outputMode == 1) outValue = vWorldPosition;
-  else if (outputMode == 2) outValue = n;
   else if (outputMode == 3) outValue = albedo;
   else if (outputMode == 4) outValue = emissive;
   else if (outputMode == 5) outValue = irr;
   else if (outputMode == 6) outValue = classColour(c1);
-  return outputMode == 7 ? vec4(vUv, float(materialIndex), 1.0) : (outputMode == 8 ? vec4(uvDx, uvDy) : vec4(outValue, 1.0));
+  return vec4(outValue, 1.0);
 }
 
 void main() {
@@ -250,9 +249,9 @@ void main() {
   outColor = outputMode == 9 ? vec4(vec2(chosen - p), float(how), float(3 * l.y + l.x)) : (mine ? lit : texelFetch(centreColour, chosen, 0));
 #else
   vec3 irradiance;
-  outColor = shade(uvDx, uvDy, irradiance);
+  outColor = shade(uvDx, uvDy, n, irradiance);
   outSurface = vec4(vUv, surfaceKey(id, n), inv);
   outIrradiance = vec4(irradiance, 1.0);
 #endif
-  if (outputMode == 2 || outputMode == 7 || outputMode == 8 || outputMode == 10) outColor = own;
+  if (outputMode == 2 || outputMode == 7 || outputMode == 8 || outputMode == 10) outColor = own; // the fragment's own, in both programs
 }

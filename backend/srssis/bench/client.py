@@ -62,10 +62,11 @@ def read_buffer(page, name: str) -> np.ndarray:
     return floats(r["data"], r["width"], r["height"])
 
 
-def read_composed(page, name: str, offset=(0.3, 0.15)) -> np.ndarray:
+def read_composed(page, name: str, offset=None) -> np.ndarray:
     """The MSAA pass over centre-shaded colours read at pixel centres: the centres from the page's
-    camera, the fragments from it moved by `offset` pixels (x right, y up); row 0 at the bottom."""
-    r = page.evaluate("([n, o]) => window.srssis.readComposed(n, o)", [name, list(offset)])
+    camera, the fragments from it moved by `offset` pixels (x right, y up; None: the page's
+    default); row 0 at the bottom."""
+    r = page.evaluate("(a) => window.srssis.readComposed(...a)", [name] if offset is None else [name, list(offset)])
     return floats(r["data"], r["width"], r["height"])
 
 

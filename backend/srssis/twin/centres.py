@@ -64,27 +64,18 @@ def _key_agrees(key: np.ndarray, ids: np.ndarray, normal: np.ndarray, cos: float
     return (material == np.mod(ids, 256)) & ((seen * normal).sum(-1) >= cos)
 
 
-def _shifted(surface: np.ndarray, i: int, j: int) -> np.ndarray:
-    """The centres offset by (i, j) (rows bottom-up: +j is up); outside the image, nothing drawn."""
-    h, w = surface.shape[:2]
-    return np.pad(np.asarray(surface, np.float64), ((1, 1), (1, 1), (0, 0)))[1 + j:1 + j + h, 1 + i:1 + i + w]
-
-
-def _misses(f: Fragments, surface: np.ndarray, i: int, j: int, depth_tol: np.ndarray, uv_tol: np.ndarray, cos: float) -> np.ndarray:
-    """The miss of each fragment's centre offset by (i, j)."""
-    s = _shifted(surface, i, j)
-    depth = np.abs(s[..., 3] - (f.inverse + i * f.dinv[..., 0] + j * f.dinv[..., 1])) / depth_tol
+def _misses(f: Fragments, padded: np.ndarray, i: int, j: int, depth_tol: np.ndarray, uv_tol: np.ndarray,
+            cos: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each fragment's centre offset by (i, j) (rows bottom-up: +j is up) in the centres padded by
+    one pixel of nothing (centres.glsl centreMisses): its miss, and its inverse-depth distance from the
+    fragment's plane whatever its material; both infinite where nothing was drawn."""
+    h, w = f.inverse.shape
+    s = padded[1 + j:1 + j + h, 1 + i:1 + i + w]
+    drawn = s[..., 3] > 0
+    depth = np.abs(s[..., 3] - (f.inverse + i * f.dinv[..., 0] + j * f.dinv[..., 1]))
     uv = np.abs(s[..., :2] - (f.uv + i * f.duv_dx + j * f.duv_dy)).max(-1) / uv_tol
-    agrees = (s[..., 3] > 0) & _key_agrees(s[..., 2], f.ids, f.normal, cos)
-    return np.where(agrees, np.maximum(depth, uv), np.inf)
-
-
-def _depth_misses(f: Fragments, surface: np.ndarray, i: int, j: int) -> np.ndarray:
-    """The inverse-depth distance of the centre offset by (i, j) from the fragment's plane, whatever
-    its material; infinite where nothing was drawn."""
-    s = _shifted(surface, i, j)
-    miss = np.abs(s[..., 3] - (f.inverse + i * f.dinv[..., 0] + j * f.dinv[..., 1]))
-    return np.where(s[..., 3] > 0, miss, np.inf)
+    agrees = drawn & _key_agrees(s[..., 2], f.ids, f.normal, cos)
+    return np.where(agrees, np.maximum(depth / depth_tol, uv), np.inf), np.where(drawn, depth, np.inf)
 
 
 def resolve(f: Fragments, surface: np.ndarray, tolerance: tuple[float, float, float, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -97,18 +88,18 @@ def resolve(f: Fragments, surface: np.ndarray, tolerance: tuple[float, float, fl
     depth_tol = depth_k * f.inverse + slope_k * np.abs(f.dinv).sum(-1)
     uv_tol = uv_k * np.maximum(np.abs(f.duv_dx), np.abs(f.duv_dy)).max(-1) + 1e-7
     h, w = f.inverse.shape
+    padded = np.pad(np.asarray(surface, np.float64), ((1, 1), (1, 1), (0, 0)))
     offset = np.zeros((h, w, 2), np.int32)
     best = np.ones((h, w))
     found = np.zeros((h, w), bool)
     light = np.zeros((h, w, 2), np.int32)
-    nearest = _depth_misses(f, surface, 0, 0)
+    own_miss, nearest = _misses(f, padded, 0, 0, depth_tol, uv_tol, cos)
     for i, j in NEIGHBOURS:
-        miss = _misses(f, surface, i, j, depth_tol, uv_tol, cos)
+        miss, depth = _misses(f, padded, i, j, depth_tol, uv_tol, cos)
         better = np.where(found, miss < best, miss <= best)
         best = np.where(better, miss, best)
         offset[better] = (i, j)
         found |= better
-        depth = _depth_misses(f, surface, i, j)
         closer = depth < nearest
         nearest = np.where(closer, depth, nearest)
         light[closer] = (i, j)
@@ -116,7 +107,7 @@ def resolve(f: Fragments, surface: np.ndarray, tolerance: tuple[float, float, fl
     how[found] = NEIGHBOUR
     own = np.asarray(surface, np.float64)
     how[~found & (own[..., 3] > 0) & (f.inverse < own[..., 3] - depth_tol)] = HIDDEN
-    is_own = _misses(f, surface, 0, 0, depth_tol, uv_tol, cos) <= 1
+    is_own = own_miss <= 1
     how[is_own] = OWN
     offset[is_own] = 0
     seen = found | is_own
