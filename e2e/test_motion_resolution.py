@@ -23,13 +23,17 @@ def _turned(camera: dict, angle: float) -> dict:
     return {**camera, "matrixWorld": m.T.reshape(-1).tolist()}
 
 
+def _room_sample(seed: int) -> dict:
+    data = load_gltf(registry.builtin_path(SCENE))
+    sample = Sampler(data).render(data.poses["default"].with_aspect(W / H), W // SCALE, H // SCALE, spp=4, seed=seed)
+    return sample_message(sample, SCENE)
+
+
 @pytest.fixture
 def loaded_room(page, server):
     def open_with(**query):
-        data = load_gltf(registry.builtin_path(SCENE))
-        sample = Sampler(data).render(data.poses["default"].with_aspect(W / H), W // SCALE, H // SCALE, spp=4, seed=0)
         open_client(page, server, scene=SCENE, width=W, height=H, scale=SCALE, **query)
-        page.evaluate("(m) => window.srssis.loadSample(m)", sample_message(sample, SCENE))
+        page.evaluate("(m) => window.srssis.loadSample(m)", _room_sample(0))
         page.evaluate("() => window.srssis.renderFrame()")
         return page.evaluate("() => window.srssis.getCamera()")
     return open_with
@@ -74,3 +78,30 @@ def test_a_slow_moving_view_is_drawn_smaller_then_whole_at_rest(page, loaded_roo
 def test_motionfps_0_keeps_every_frame_whole(page, loaded_room):
     camera = loaded_room(motionfps=0)
     assert _move(page, camera, 8) == [1] * 8
+
+
+MOVING_LOAD = """async ([cameras, sample]) => {
+    let i = 0;  // the camera turns every 20 ms while the sample loads and after, as a user's drag does
+    const timer = setInterval(() => { if (i < cameras.length) window.srssis.setCamera(cameras[i++]); }, 20);
+    await window.srssis.loadSample(sample);
+    const scales = [];
+    while (i < cameras.length) {
+        await new Promise((r) => requestAnimationFrame(r));
+        scales.push(window.srssis.stats.renderScale);
+    }
+    clearInterval(timer);
+    return [scales, window.srssis.readHistory().data];
+}"""
+
+
+def test_frames_drawn_smaller_leave_the_history_to_the_next_whole_frame(page, loaded_room):
+    camera = loaded_room(motionfps=60)
+    assert min(_move(page, camera, 6)) < 1
+    before = page.evaluate("() => window.srssis.readHistory().data")
+    turning = [_turned(camera, 0.07 + 0.005 * i) for i in range(60)]
+    scales, moved = page.evaluate(MOVING_LOAD, [turning, _room_sample(1)])
+    assert max(scales) < 1, f"a frame was drawn whole while moving: {scales}"
+    assert moved == before  # the new sample not taken in by the smaller frames
+    time.sleep(0.6)  # rest_ms and the whole frame after it
+    assert page.evaluate("() => window.srssis.stats.renderScale") == 1
+    assert page.evaluate("() => window.srssis.readHistory().data") != before

@@ -35,7 +35,7 @@ export class App {
       onEvent: (name, detail) => this.onSessionEvent(name, detail) });
     this.viewStats = new ViewStats();
     this.motion = new MotionResolution(this.renderer.getContext(), constants.motion_resolution, this.options.motionFps);
-    Object.assign(this, { pixelFrame: null, reference: null, lastPose: null, lastFrameMessage: undefined, looping: false, dirty: false, drawnCameraKey: null, pending: null, ui: null, fullNext: false, sharpenTimer: null });
+    Object.assign(this, { pixelFrame: null, reference: null, lastPose: null, lastFrameMessage: undefined, looping: false, dirty: false, drawnCameraKey: null, movedAt: -Infinity, pending: null, ui: null, fullNext: false, sharpenTimer: null });
     this.resize();
     const size = new THREE.Box3().setFromObject(this.scene).getSize(new THREE.Vector3()).length();
     this.controls = new Navigation(this.camera, this.canvas, { frame: () => this.frameScene(), speed: THREE.MathUtils.clamp(size / 6, 0.5, 20) });
@@ -230,7 +230,9 @@ export class App {
     } else {
       const alpha = this.interpolationAlpha();
       const key = cameraKey(this.camera);
-      const renderScale = this.motion.scaleFor(key !== this.drawnCameraKey && !this.fullNext);
+      const now = performance.now();
+      if (key !== this.drawnCameraKey && this.drawnCameraKey !== null) this.movedAt = now; // the first frame is no move
+      const renderScale = this.motion.scaleFor(!this.rested(now) && !this.fullNext);
       this.drawnCameraKey = key;
       this.dirty = false;
       this.fullNext = false;
@@ -243,11 +245,22 @@ export class App {
     this.ui?.update(this.stats);
   }
 
-  // A frame drawn with fewer pixels is drawn again whole once the camera has rested rest_ms.
+  // Whether the camera has rested rest_ms and the GPU has finished the smaller frames: while it
+  // works on one, the main thread can be held in a GL call for as long, and the camera moves queued
+  // behind it would look like rest. Until then a frame is a moving one: a sample that comes between
+  // two moves is not drawn whole (and taken into the history) mid-turn.
+  rested(now = performance.now()) {
+    const smallerOnGpu = this.viewStats.values.renderScale < 1 && this.motion.busy;
+    return now - this.movedAt >= this.constants.motion_resolution.rest_ms && !smallerOnGpu;
+  }
+
+  // A frame drawn with fewer pixels is drawn again whole once the camera has rested.
   sharpenAtRest() {
     clearTimeout(this.sharpenTimer);
     this.sharpenTimer = setTimeout(() => {
       if (cameraKey(this.camera) !== this.drawnCameraKey) return; // still moving: its own frames follow
+      if (this.viewStats.values.renderScale === 1) return; // a whole frame came since
+      if (!this.rested()) return this.sharpenAtRest();
       this.dirty = true;
       this.requestFrame();
     }, this.constants.motion_resolution.rest_ms);

@@ -3,7 +3,7 @@
 //   a sample in:   encoded 8-bit texture --DecodePass--> float irradiance (one target per slot)
 //                  the scene from the sample's camera --SampleGBufferPass--> normal + view depth
 //                  both --SamplePackPass--> one RGBA32UI texel, in the slot's layer of one array
-//   the history:   the first frame after a sample came, the scene --HistoryPass--> the display-resolution
+//   the history:   the first whole frame after a sample came, the scene --HistoryPass--> the display-resolution
 //                  irradiance history (the newest sample's texels splatted where they land)
 //                  --HistoryFilterPass--> its hits filtered over each pixel's neighbours
 //   a frame out:   the scene --SuperResolutionPass (MSAA, history mixed in)--> colour --PresentPass--> canvas
@@ -133,13 +133,15 @@ class Pipeline {
 
   // One frame on the canvas from the two latest samples: the forward pass, then present.
   // renderScale < 1: the forward pass draws that share of the pixels per axis, and the present pass
-  // stretches it over the canvas (resolution while moving, web/motion-resolution.js).
+  // stretches it over the canvas (resolution while moving, web/motion-resolution.js); such a frame
+  // takes no sample into the history, whose update costs a full-resolution pass over the scene and
+  // its filter: the first whole frame takes the newest in.
   drawFinal({ camera, view = 'final', alpha = 1, reference = null, renderScale = 1 }) {
     const [output, present, viewGain] = VIEWS[view] || VIEWS.final;
     const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
     this.srPass.setAlpha(alpha);
     this.setSamples(); // the store may have been cleared
-    this.updateHistory(camera);
+    if (renderScale === 1) this.updateHistory(camera);
     const target = this.srPass.targetAt(renderScale);
     const colour = this.srPass.render(this.renderer, camera, output, target);
     const background = output === OUTPUT.colour ? this.background : [0, 0, 0];

@@ -231,16 +231,16 @@ export class SuperResolutionPass {
 
   // The target for a frame at `scale` of the display's pixels per axis (web/motion-resolution.js):
   // the display-sized one at 1, else one of its own size (kept while the scale stays), so that its
-  // clear and MSAA resolve cost what its pixels do.
+  // clear costs what its pixels do, and without MSAA (the present pass stretches it).
   targetAt(scale) {
-    const { width, height, samples } = this.target;
+    const { width, height } = this.target;
     const w = Math.max(1, Math.round(width * scale)), h = Math.max(1, Math.round(height * scale));
     if (w >= width && h >= height) return this.target;
     if (this.scaled?.width !== w || this.scaled?.height !== h) {
       this.centreTargets.get(this.scaled)?.dispose();
       this.centreTargets.delete(this.scaled);
       this.scaled?.dispose();
-      this.scaled = this.forwardTarget(w, h, samples);
+      this.scaled = this.forwardTarget(w, h, 0);
     }
     return this.scaled;
   }

@@ -3,10 +3,13 @@
 Run from the repository root:
     .venv/bin/python docs/bench/motion-resolution/page_fps.py room 600 ["&motionfps=0"]
 `srssis serve` runs in its own process (a live session renders while the camera moves, unless the
-query says source=still); the page turns its camera 0.02 rad every 50 ms for 15 s and counts
-window.srssis.stats.framesDrawn. Prints the frames per second and, every 2 s, the render scale and
-the last frame's GPU time (window.srssis.app.motion.lastFrameMs).
+query says source=still); the page turns its camera 0.02 rad every 50 ms, for WARMUP_S (the first
+frames, drawn whole before a frame's cost is known, and the first sample's whole frame, are not the
+steady state: a whole atrium frame costs seconds here), then for 15 s, counting
+window.srssis.stats.framesDrawn over those. Prints the frames per second and, every 2 s, the render
+scale and the last frame's GPU time (window.srssis.app.motion.lastFrameMs).
 """
+import os
 import sys
 import tempfile
 import time
@@ -19,6 +22,7 @@ TURN = """() => { const c = window.srssis.getCamera(); const m = c.matrixWorld.s
     for (let i = 0; i < 3; i++) { m[i] = ca * x[i] + sa * z[i]; m[8 + i] = -sa * x[i] + ca * z[i]; }
     c.matrixWorld = m; window.srssis.setCamera(c); }"""
 SECONDS = 15
+WARMUP_S = float(os.environ.get("WARMUP_S", 10))  # 0: counted from the first sample, as before 2026-12-24
 
 
 def main(scene: str, size: int, query: str) -> None:
@@ -28,6 +32,10 @@ def main(scene: str, size: int, query: str) -> None:
         page.set_viewport_size({"width": size + 40, "height": size + 40})
         page.goto(f"{url}/?scene={scene}&width={size}&height={size}{query}")
         page.wait_for_function("() => window.srssis?.stats?.samplesReceived > 0", timeout=60000)
+        warm = time.time()
+        while time.time() - warm < WARMUP_S:
+            page.evaluate(TURN)
+            time.sleep(0.05)
         start, drawn = time.time(), page.evaluate("() => window.srssis.stats.framesDrawn")
         report = start
         while time.time() - start < SECONDS:
