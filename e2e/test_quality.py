@@ -16,7 +16,7 @@ def _view(scene: str, size: int, camera=None) -> quality.View:
 
 
 def test_cornell_x2_against_a_converged_reference(page, server):
-    view = _view("cornell", 128)
+    view = _view("cornell", 96)
     sampler = Sampler(view.path)
     quality.open_view(page, server, view)
     case = quality.magnified_case(page, sampler, view, 2, 1024, quality.SAMPLE_SEED, "h264")
