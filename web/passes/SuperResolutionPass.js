@@ -237,9 +237,7 @@ export class SuperResolutionPass {
     const w = Math.max(1, Math.round(width * scale)), h = Math.max(1, Math.round(height * scale));
     if (w >= width && h >= height) return this.target;
     if (this.scaled?.width !== w || this.scaled?.height !== h) {
-      this.centreTargets.get(this.scaled)?.dispose();
-      this.centreTargets.delete(this.scaled);
-      this.scaled?.dispose();
+      this.scaled?.dispose(); // no centre target: without MSAA, render() shades it directly
       this.scaled = this.forwardTarget(w, h, 0);
     }
     return this.scaled;

@@ -241,12 +241,14 @@ void main() {
   // centre's colour, else its own material (one trilinear lookup) lit by the chosen centre's irradiance.
   ivec2 p = ivec2(gl_FragCoord.xy), chosen, light;
   int how = resolveCentre(p, fragmentSurface(inv, dinv, vUv, uvDx, uvDy, id, n), chosen, light);
-  vec3 albedo, emissive;
-  materialAt(uvDx, uvDy, albedo, emissive);
-  vec4 lit = outputMode == 3 ? vec4(albedo, 1.0) : (outputMode == 4 ? vec4(emissive, 1.0) : vec4(emissive + albedo * texelFetch(centreIrradiance, light, 0).rgb, 1.0));
-  bool mine = how != CENTRE_OWN && (outputMode == 0 || outputMode == 3 || outputMode == 4);
+  vec4 shown = texelFetch(centreColour, chosen, 0);
+  if (how != CENTRE_OWN && (outputMode == 0 || outputMode == 3 || outputMode == 4)) { // edges only: most fragments take their centre's
+    vec3 albedo, emissive;
+    materialAt(uvDx, uvDy, albedo, emissive);
+    shown = outputMode == 3 ? vec4(albedo, 1.0) : (outputMode == 4 ? vec4(emissive, 1.0) : vec4(emissive + albedo * texelFetch(centreIrradiance, light, 0).rgb, 1.0));
+  }
   ivec2 l = light - p + 1;
-  outColor = outputMode == 9 ? vec4(vec2(chosen - p), float(how), float(3 * l.y + l.x)) : (mine ? lit : texelFetch(centreColour, chosen, 0));
+  outColor = outputMode == 9 ? vec4(vec2(chosen - p), float(how), float(3 * l.y + l.x)) : shown;
 #else
   vec3 irradiance;
   outColor = shade(uvDx, uvDy, n, irradiance);
