@@ -172,12 +172,15 @@ FAIR_WITHIN = 2.5  # the ratio of the paths per pixel the two tabs add over them
 # Every frame message of the page's session, as it arrives on the data channel (a background tab
 # decodes its video lazily; its messages still come): [absolute ms, the frame's own spp].
 _RECORD_FRAMES = """() => { const live = window.srssis.app.live, heard = live.onMessage; window.framesHeard = [];
-  live.onMessage = (m) => { if (m.type === 'frame') window.framesHeard.push([performance.timeOrigin + performance.now(), m.meta.frame_spp]); heard?.(m); }; }"""
+  live.onMessage = (m) => { if (m.type === 'frame') window.framesHeard.push([m.meta.rendered_at, m.meta.frame_spp]); heard?.(m); }; }"""
 
 
 def test_a_second_tab_gets_its_share_of_the_render_thread_from_its_first_frames(browser, server):
     """Two tabs on one scene, both moving: the second's first frames add about the paths per pixel
-    of the first's in the same seconds (frame_spp: a frame's own, refinement or not). Before, a
+    of the first's rendered in the same seconds (frame_spp: a frame's own, refinement or not;
+    rendered_at: the server's clock; by the pages' clocks of arrival, a just opened tab hears its
+    first frames late, in a burst, and the first tab's window took in frames rendered before the
+    second came, at its whole share: ratios up to 2.6, measured). Before, a
     new session started at 4 spp and each was timed with its wait for the other's render, so the
     split stayed where it began, near 20 against 5 (tests/unit/serve/test_scheduler.py)."""
     first, second = browser.new_page(), browser.new_page()
@@ -196,13 +199,15 @@ def test_a_second_tab_gets_its_share_of_the_render_thread_from_its_first_frames(
             time.sleep(0.1)
         seconds = second.evaluate("() => window.framesHeard")[:FIRST_FRAMES]
         assert len(seconds) == FIRST_FRAMES, seconds
-        firsts = [spp for t, spp in first.evaluate("() => window.framesHeard") if seconds[0][0] <= t <= seconds[-1][0]]
+        time.sleep(1.0)  # the first tab's frames of those seconds, heard
+        # the same seconds for both: (the second's first frame, its last]
+        firsts = [spp for t, spp in first.evaluate("() => window.framesHeard") if seconds[0][0] < t <= seconds[-1][0]]
         assert len(firsts) >= 3, (firsts, seconds)
         # Sums, not medians: on a loaded machine both fall to 1 spp within the window, the first a few
         # frames later (its cost is a median of its last renders), and medians of such runs were 3 to 1
         # for 25 paths against 18 (CI, stop 22).
-        ratio = sum(firsts) / sum(spp for _, spp in seconds)
-        print(f"first tab {firsts}, second tab {[spp for _, spp in seconds]}: ratio {ratio:.2f}")
+        ratio = sum(firsts) / sum(spp for _, spp in seconds[1:])
+        print(f"first tab {firsts}, second tab {[spp for _, spp in seconds[1:]]}: ratio {ratio:.2f}")
         assert 1 / FAIR_WITHIN <= ratio <= FAIR_WITHIN, (firsts, seconds)
     finally:
         first.close()

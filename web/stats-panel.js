@@ -25,8 +25,8 @@ export function statsText(s) {
   const scale = s.renderScale < 1 ? `  moving at ${Math.round(100 * s.renderScale)} % resolution` : '';
   return `${s.width}×${s.height} ${what}  frame ${s.frameMs.toFixed(1)} ms${scale}  ${what} age ${age}  ${s.sampleRate.toFixed(1)} samples/s  ` +
     `spp ${s.spp}  render ${Math.round(s.renderMs)} ms  denoise ${s.denoiseMs.toFixed(1)} ms  history ${Math.round(s.historySpp)} spp  ` +
-    `${Math.round(s.kbps)} kbit/s  latency ${latency}  frames ${s.framesReceived}/${s.framesMatched}/${s.framesDropped} ` +
-    `(received/matched/dropped)  ${s.connection}`;
+    `${Math.round(s.kbps)} kbit/s  latency ${latency}  frames ${s.framesReceived}/${s.framesMatched}/${s.framesLate}/${s.framesDropped} ` +
+    `(received/matched/late/dropped)  ${s.connection}`;
 }
 
 export class StatsPanel {

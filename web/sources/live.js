@@ -33,10 +33,14 @@ export class LiveSampleSource {
     this.codes = codePass.codes;
     this.invalid = 0;
     this.metas = new Map(); // seq -> frame message, until its video frame is shown
-    this.counts = { received: 0, matched: 0, dropped: 0, duplicates: 0, skipped: 0 };
+    this.counts = { received: 0, matched: 0, dropped: 0, late: 0, duplicates: 0, skipped: 0 };
     this.lastApplied = null; // a gap in applied seqs: frames the video never presented (a busy page)
     this.applied = new Set(); // recent seqs: a callback that sees an applied frame again is no loss
-    this.pending = null; // a frame whose metadata has not arrived yet
+    this.pending = null; // the frame shown now, whose metadata has not arrived yet
+    // Frames the video moved past before their metadata came: the data channel and the video track
+    // are separate paths, and a busy server or page can deliver a frame's metadata after the next
+    // frame. Its metadata then counts the frame late; one that never comes counts it dropped.
+    this.overtaken = new Set();
     this.texture = null;
     this.poseSeq = 0;
     this.lastPose = null; // { text, seq, resends }: the latest pose sent, as sent
@@ -112,7 +116,7 @@ export class LiveSampleSource {
       return;
     }
     if (message.type === 'frame' && Number.isInteger(message.pose_seq)) this.answeredPoseSeq = Math.max(this.answeredPoseSeq, message.pose_seq);
-    if (message.type === 'frame' && Number.isInteger(message.seq) && message.meta) {
+    if (message.type === 'frame' && Number.isInteger(message.seq) && message.meta && !this.cameLate(message.seq % this.codes)) {
       this.metas.set(message.seq % this.codes, message);
       if (this.metas.size > KEPT_SEQS) this.metas.delete(this.metas.keys().next().value); // never matched: gone
     }
@@ -124,8 +128,6 @@ export class LiveSampleSource {
     if (this.state === 'closed') return;
     this.video.requestVideoFrameCallback((now, meta) => this.onVideoFrame(now, meta));
     this.counts.received += 1;
-    if (this.pending !== null) this.counts.dropped += 1; // its metadata never came
-    this.pending = null;
     this.applyCurrentFrame();
   }
 
@@ -145,9 +147,11 @@ export class LiveSampleSource {
   }
 
   // The metadata for the frame whose code is seq, once (null: a frame seen again, or one whose
-  // metadata has not come yet: it is applied when that comes, or counted as dropped).
+  // metadata has not come yet: it is applied when that comes, unless the video moved on first).
   match(seq) {
+    if (this.pending !== null && this.pending !== seq) this.overtake(this.pending);
     if (this.applied.has(seq)) {
+      this.pending = null;
       this.counts.duplicates += 1;
       return null;
     }
@@ -166,10 +170,29 @@ export class LiveSampleSource {
     return message;
   }
 
+  overtake(seq) {
+    if (this.metas.delete(seq)) {
+      this.counts.late += 1; // its metadata came while the video was already showing the next frame
+      return;
+    }
+    this.overtaken.add(seq);
+    if (this.overtaken.size > KEPT_SEQS) {
+      this.overtaken.delete(this.overtaken.values().next().value);
+      this.counts.dropped += 1; // KEPT_SEQS frames later, its metadata has still not come
+    }
+  }
+
+  // Whether seq names a frame the video already moved past (its metadata is then of no use).
+  cameLate(seq) {
+    if (!this.overtaken.delete(seq)) return false;
+    this.counts.late += 1;
+    return true;
+  }
+
   // Distinct frames: a callback that saw a frame again is not another.
   get stats() {
     const c = this.counts;
-    return { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped, framesSkipped: c.skipped, colourError: this.codePass.colourError };
+    return { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped + this.overtaken.size, framesLate: c.late, framesSkipped: c.skipped, colourError: this.codePass.colourError };
   }
 
   sendPose(camera, t) {

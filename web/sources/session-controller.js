@@ -10,7 +10,7 @@ const FIRST_FRAME_TIMEOUT_MS = 15000;
 const REOPEN_MS = 2000;
 const DROPPED = ['failed', 'disconnected', 'closed'];
 const RETRIED = [503, 429];
-const NO_FRAMES = { framesReceived: 0, framesMatched: 0, framesDropped: 0, framesSkipped: 0, colourError: null };
+const NO_FRAMES = { framesReceived: 0, framesMatched: 0, framesLate: 0, framesDropped: 0, framesSkipped: 0, colourError: null };
 
 // Whether a failed connect is worth trying again: the server is busy, or not reachable (fetch's TypeError).
 const retryable = (error) => RETRIED.includes(error?.status) || (error instanceof TypeError && error.status === undefined);

@@ -171,6 +171,7 @@ class LiveSession:
                 if isinstance(step, Render) or self._sent_meta is None:
                     self._sent_meta = {"accumulate": self._accumulating, "predict": self.options.predict,
                                        "frame_spp": self.scheduler.last_spp,
+                                       "rendered_at": round(time.time(), 3),  # the server's clock: sessions' frames in one order
                                        "rate": round(self.scheduler.affordable_rate(sample.width * sample.height), 2)}
                 packets, text = await loop.run_in_executor(ENCODING, self.video.encode, sample, step.pose,
                                                            self.scheduler.last_render_ms, self.scheduler.converged(sample),
