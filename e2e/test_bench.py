@@ -189,6 +189,8 @@ def test_report_with_plots_and_grids(bench):
     for title in ("Table 1", "Table 2", "Table 3", "Table 4", "Table 5", "Latency", "Table 1 at the live spp", "Flicker at rest",
                   "Tables 4 and 5 per live variant"):
         assert title in report
+    seconds = results["settings"]["table_seconds"]  # where the run's time went, table by table
+    assert seconds["quality of cornell"] > 0 and sum(seconds.values()) <= results["settings"]["seconds"], seconds
     assert results["errors"] == [] and not [n for n in results["notes"] if "was not measured" in n], results["errors"]
     assert report.count("not measured") == 1  # the motion section alone: not asked for here
     for image in results["images"]:

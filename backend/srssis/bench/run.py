@@ -304,6 +304,7 @@ def _attempt(results: Results, what: str, scene: BenchScene | str, measure) -> N
     """One table's measurement of one scene; a failure is reported (errors, notes), not fatal:
     the other tables and scenes are still measured."""
     name = scene if isinstance(scene, str) else scene.name
+    t0 = time.monotonic()
     try:
         measure()
     except Exception as exc:  # noqa: BLE001 - whatever broke, the rest of the run is still worth having
@@ -311,6 +312,8 @@ def _attempt(results: Results, what: str, scene: BenchScene | str, measure) -> N
         message = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
         results["errors"].append(ErrorRow(scene=name, table=what, error=message))
         results["notes"].append(f"{what} of {name} was not measured: {message}")
+    finally:  # where a run's time goes (settings.table_seconds)
+        results["settings"].setdefault("table_seconds", {})[f"{what} of {name}"] = round(time.monotonic() - t0, 1)
 
 
 def _scene(context, server, scene: BenchScene, settings: Settings, results: Results, steps: Steps) -> None:
