@@ -79,8 +79,10 @@ LIT = {"cornell": 40, "room": 70, "atrium": 65, "billiards": 50}  # about half o
 @pytest.mark.parametrize("scene", list(LIT))
 def test_a_first_visit_says_what_is_happening(page, server, tmp_path, scene):
     errors = _console_errors(page)
-    # one grid (jitter=0): the k x k jittered grids at rest take k^2 times as long to converge (e2e/test_live.py)
-    _open(page, server, scene=scene, rate=30, **{**SMALL, "maxspp": 48, "jitter": 0})
+    # one grid (jitter=0): the k x k jittered grids at rest take k^2 times as long to converge (e2e/test_live.py);
+    # the page's default rate, 4: at 30, as before, billiards took 77 s (a page draw per step of its
+    # refinement, 1.1 M triangles on SwiftShader) against 57 s
+    _open(page, server, scene=scene, rate=4, **{**SMALL, "maxspp": 48, "jitter": 0})
     _wait(page, "() => window.srssis.status.state === 'converged'", what="a converged view")
     status = page.evaluate("() => window.srssis.status")
     history = status["history"]

@@ -32,18 +32,22 @@ def test_cornell_x2_against_a_converged_reference(page, server):
     assert by[quality.SRSSIS]["flip"] < by[quality.BICUBIC]["flip"]  # G-buffer edges against blurred radiance
 
 
-SPP_1M = 512  # the sample's and the reference's: the outer filter's gain is on unseen pixels, far above their noise
+# The outer filter's gain is on the pixels the sample never saw, above the noise of both: the same
+# sample and reference judge on and off, so the reference's noise adds to both errors alike.
+# Measured (room, x2, on - off): 160² with 512 spp for both +0.12 dB in 115 s; 128² with these
+# +0.15 dB in 31 s (a CI-time cut; 128 and 64 spp: +0.11 dB).
+SAMPLE_SPP_1M, REFERENCE_SPP_1M = 256, 128
 
 
 def test_outer_filter_helps_after_a_1m_lateral_move(page, server):
-    size, scale = 160, 2
+    size, scale = 128, 2
     present = _view("room", size)
     sampler = Sampler(present.path)
     quality.open_view(page, server, present)
     before = outer.MOVES["1 m lateral"](present.aspect_camera)  # where the sample was taken
-    sample = quality.render_sample(sampler, present, before, size // scale, size // scale, SPP_1M, quality.SAMPLE_SEED)
+    sample = quality.render_sample(sampler, present, before, size // scale, size // scale, SAMPLE_SPP_1M, quality.SAMPLE_SEED)
     message, *_ = quality.streamed_sample(sample, "room", "h264")
-    reference, _ = quality.reference(present.path, present.aspect_camera, size, size, SPP_1M)
+    reference, _ = quality.reference(present.path, present.aspect_camera, size, size, REFERENCE_SPP_1M)
     on = psnr(quality.show_samples(page, "room", [message], scale=scale, outer=True), reference)
     off = psnr(quality.redraw(page, outer=False), reference)
     print(f"room, 1 m lateral, x2: outer on {on:.2f} dB, off {off:.2f} dB")
