@@ -61,3 +61,10 @@ def test_a_frame_shown_before_its_callback_is_not_counted_twice(page, server):
     open_client(page, server, scene="cornell", width=64, height=48)
     stats = _stats(page, [("frame", 0), ("shows", 1), ("meta", 0), ("frame", 1), ("meta", 1)])
     assert (stats["framesMatched"], stats["framesLate"], stats["framesDropped"]) == (1, 1, 0)
+
+
+def test_an_overtaken_frame_whose_metadata_may_still_come_is_not_counted_dropped(page, server):
+    """Frame 1's metadata has not come, nor has any later frame's: it may yet (it is late then)."""
+    open_client(page, server, scene="cornell", width=64, height=48)
+    stats = _stats(page, [("meta", 0), ("frame", 0), ("frame", 1), ("frame", 2)])
+    assert (stats["framesMatched"], stats["framesLate"], stats["framesDropped"]) == (1, 0, 0)

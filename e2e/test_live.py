@@ -82,7 +82,8 @@ def _newest_camera(page) -> Camera:
 def test_frames_arrive_matched_and_follow_the_camera(page, server):
     _connect(page, server)
     first = _wait(page, lambda s: s["framesMatched"] >= 2, what="two matched frames")
-    assert first["framesDropped"] == 0 and first["framesMatched"] >= first["framesReceived"] - 1  # one may await its metadata
+    # one may await its metadata; one whose metadata came after the next frame is late (e2e/test_frame_matching.py)
+    assert first["framesDropped"] == 0 and first["framesMatched"] + first["framesLate"] >= first["framesReceived"] - 1
     corner = load_gltf(registry.builtin_path("cornell")).poses["corner"]
     page.evaluate("(c) => window.srssis.setCamera(c)", corner.model_dump())
     before = _stats(page)["framesMatched"]

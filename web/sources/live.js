@@ -39,8 +39,9 @@ export class LiveSampleSource {
     this.pending = null; // the frame shown now, whose metadata has not arrived yet
     // Frames the video moved past before their metadata came: the data channel and the video track
     // are separate paths, and a busy server or page can deliver a frame's metadata after the next
-    // frame. Its metadata then counts the frame late; one that never comes counts it dropped.
+    // frame. Its metadata then counts the frame late; a later frame's coming first counts it dropped.
     this.overtaken = new Set();
+    this.lastMetaSeq = null; // the seq of the latest metadata that came
     this.texture = null;
     this.poseSeq = 0;
     this.lastPose = null; // { text, seq, resends }: the latest pose sent, as sent
@@ -117,6 +118,8 @@ export class LiveSampleSource {
     }
     if (message.type === 'frame' && Number.isInteger(message.pose_seq)) this.answeredPoseSeq = Math.max(this.answeredPoseSeq, message.pose_seq);
     if (message.type === 'frame' && Number.isInteger(message.seq) && message.meta && !this.cameLate(message.seq % this.codes)) {
+      this.lastMetaSeq = message.seq % this.codes;
+      this.settleOvertaken();
       this.metas.set(message.seq % this.codes, message);
       if (this.metas.size > KEPT_SEQS) this.metas.delete(this.metas.keys().next().value); // never matched: gone
     }
@@ -176,9 +179,23 @@ export class LiveSampleSource {
       return;
     }
     this.overtaken.add(seq);
+    this.settleOvertaken();
     if (this.overtaken.size > KEPT_SEQS) {
       this.overtaken.delete(this.overtaken.values().next().value);
       this.counts.dropped += 1; // KEPT_SEQS frames later, its metadata has still not come
+    }
+  }
+
+  // The channel is ordered and each frame's metadata goes before the frame: once a later frame's
+  // metadata came, an overtaken frame's never will.
+  settleOvertaken() {
+    if (this.lastMetaSeq === null) return;
+    for (const s of this.overtaken) {
+      const after = (this.lastMetaSeq - s + this.codes) % this.codes;
+      if (after > 0 && after < this.codes / 2) {
+        this.overtaken.delete(s);
+        this.counts.dropped += 1;
+      }
     }
   }
 
@@ -192,7 +209,7 @@ export class LiveSampleSource {
   // Distinct frames: a callback that saw a frame again is not another.
   get stats() {
     const c = this.counts;
-    return { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped + this.overtaken.size, framesLate: c.late, framesSkipped: c.skipped, colourError: this.codePass.colourError };
+    return { framesReceived: c.received - c.duplicates, framesMatched: c.matched, framesDropped: c.dropped, framesLate: c.late, framesSkipped: c.skipped, colourError: this.codePass.colourError };
   }
 
   sendPose(camera, t) {
