@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from srssis.bench.client import floats, open_client, read_pixels
-from srssis.bench.client_cost import DEFAULT_METHODS, METHODS, decode_image, measure
+from srssis.bench.client_cost import DEFAULT_METHODS, METHODS, decode_image, rows_of, run
 from srssis.stream.display import srgb8
 
 SCENE = "cornell"
@@ -20,13 +20,14 @@ def bench(browser, server):
     page = browser.new_page()
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
-    rows = measure(page, server, SCENE, W, H, frames=6, rounds=2, spp=8, warmup=2)
+    result = run(page, server, SCENE, W, H, frames=6, rounds=2, spp=8, warmup=2)
+    rows = rows_of(result)
     images = {m: decode_image(page.evaluate("(m) => window.clientCost.render(m)", m)) for m in DEFAULT_METHODS}
     albedo = page.evaluate("() => window.clientCost.readBuffer('albedo')")
     info = page.evaluate("() => window.clientCost.rendererInfo()")
     samples = page.evaluate("() => window.clientCost.sampleMessages()")
     camera = page.evaluate("() => window.clientCost.getCamera()")
-    yield {"rows": {r["method"]: r for r in rows}, "images": images, "albedo": np.flipud(floats(albedo["data"], W, H)),
+    yield {"rows": {r["method"]: r for r in rows}, "frame_ms": {k: m["frame_ms"] for k, m in result["methods"].items()}, "images": images, "albedo": np.flipud(floats(albedo["data"], W, H)),
            "info": info, "samples": samples, "camera": camera}
     page.close()
     assert not errors, errors
@@ -46,11 +47,12 @@ def test_rows_are_one_runs_timings(bench):
 
 def test_work_orders_the_costs(bench):
     """Both the SR pass and 8 shadow maps + PBR do strictly more than the unlit pass, which shares
-    their raster, textures and output pass (here several times more: the margin is wide)."""
-    rows = bench["rows"]
-    unlit = rows[METHODS["unlit"]]["ms_per_frame"]
-    assert rows[METHODS["standard"]]["ms_per_frame"] > 2 * unlit
-    assert rows[METHODS["srssis"]]["ms_per_frame"] > 2 * unlit
+    their raster, textures and output pass (here several times more: the margin is wide). Judged
+    by each method's fastest frame: a busy machine only ever adds time, and the medians of 12
+    frames once read unlit 34 ms against SR 54 (CI; 17 against 69 on a quiet run)."""
+    rows, fastest = bench["rows"], {m: min(ms) for m, ms in bench["frame_ms"].items()}
+    assert fastest["standard"] > 2 * fastest["unlit"], fastest
+    assert fastest["srssis"] > 2 * fastest["unlit"], fastest
     assert rows[METHODS["standard"]]["draw_calls"] >= rows[METHODS["unlit"]]["draw_calls"] + 8  # its 8 shadow passes
 
 
