@@ -2,7 +2,7 @@
 // cannot keep the page's frame rate, and the view is drawn again at full resolution as soon as the
 // camera rests (dynamic resolution, as game engines hold their frame rate). The super-resolution
 // pass renders such a frame into a smaller target of its own, without MSAA
-// (SuperResolutionPass.targetAt): the present pass stretches it over the canvas, a blur wider than
+// (SuperResolutionPass.targetAt), presented into a canvas of its size that CSS stretches, a blur wider than
 // the edge gradients MSAA would add, and MSAA multiplies what SwiftShader's SR pass costs. A
 // frame's cost is the GPU's busy time for it: from its submission, or the previous frame's end if
 // that came later, to its fence's signal. Neither the time between frames (the user's pace as much

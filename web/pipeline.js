@@ -88,6 +88,7 @@ class Pipeline {
 
   // The canvas's size in pixels and the forward pass's MSAA.
   setSize(width, height, msaa) {
+    this.displaySize = [width, height];
     this.renderer.setSize(width, height, false);
     this.srPass.setSize(width, height, msaa ? MSAA_SAMPLES : 0);
     this.historyPass.setSize(width, height, this.renderer);
@@ -132,8 +133,10 @@ class Pipeline {
   }
 
   // One frame on the canvas from the two latest samples: the forward pass, then present.
-  // renderScale < 1: the forward pass draws that share of the pixels per axis, and the present pass
-  // stretches it over the canvas (resolution while moving, web/motion-resolution.js); such a frame
+  // renderScale < 1: the forward pass draws that share of the pixels per axis, and the canvas's
+  // drawing buffer takes that size, which the page's CSS stretches over the same place (resolution
+  // while moving, web/motion-resolution.js): a present pass over the whole canvas cost 26-34 ms
+  // at 600² here, the display transform or not, as much as a 210² cornell SR pass; such a frame
   // takes no sample into the history, whose update costs a full-resolution pass over the scene and
   // its filter: the first whole frame takes the newest in.
   drawFinal({ camera, view = 'final', alpha = 1, reference = null, renderScale = 1 }) {
@@ -145,12 +148,19 @@ class Pipeline {
     const target = this.srPass.targetAt(renderScale);
     const colour = this.srPass.render(this.renderer, camera, output, target);
     const background = output === OUTPUT.colour ? this.background : [0, 0, 0];
-    this.presentPass.render(this.renderer, colour, { viewMode: present, background, reference, gain, exact: target === this.srPass.target });
+    this.fitCanvas(target === this.srPass.target ? this.displaySize : [target.width, target.height]);
+    this.presentPass.render(this.renderer, colour, { viewMode: present, background, reference, gain });
     this.framesDrawn += 1;
+  }
+
+  fitCanvas([width, height]) {
+    const size = this.renderer.getSize(new THREE.Vector2());
+    if (size.x !== width || size.y !== height) this.renderer.setSize(width, height, false);
   }
 
   // A pixel-streaming frame ({texture, meta}) on the canvas as it came.
   drawPixels(frame) {
+    this.fitCanvas(this.displaySize);
     this.pixelPass.render(this.renderer, frame.texture, frame.meta.width, frame.meta.height);
     this.framesDrawn += 1;
   }
@@ -161,9 +171,11 @@ class Pipeline {
     return luminance > 0 ? 0.18 / luminance : 1;
   }
 
-  // The final 8-bit image on the canvas, row 0 at the top.
-  readPixels(width, height) {
-    return readCanvas(this.renderer, width, height);
+  // The final 8-bit image on the canvas, row 0 at the top, at the canvas's size (a frame drawn
+  // smaller while moving: that frame's).
+  readPixels() {
+    const { x, y } = this.renderer.getSize(new THREE.Vector2());
+    return readCanvas(this.renderer, x, y);
   }
 
   // A float readout of a forward-pass output (OUTPUT's names) at pixel centres, rows bottom-up.

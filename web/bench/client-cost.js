@@ -210,7 +210,7 @@ async function main() {
       return result;
     }),
     // one frame of a method on the canvas, read back (row 0 at the top)
-    render: serial(async (method, options) => { const b = await prepare(options); b.draw(method); return b.pipeline.readPixels(b.config.width, b.config.height); }),
+    render: serial(async (method, options) => { const b = await prepare(options); b.draw(method); return b.pipeline.readPixels(); }),
     readBuffer: serial(async (name) => bench.pipeline.readBuffer(bench.camera, name)),
     setCamera: serial(async (state) => bench.setCamera(state)),
     getCamera: () => cameraState(bench.camera),

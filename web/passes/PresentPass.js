@@ -17,20 +17,18 @@ export class PresentPass extends FullscreenPass {
       exposure: { value: display.exposure },
       viewMode: { value: VIEW.final },
       errorGain: { value: 4 },
-      exact: { value: true }, // colour is the canvas's size: its texels, not a stretched image
     });
     this.exposure = display.exposure;
   }
 
   // gain scales the exposure: 0.5 shows irradiance as a 50 % grey surface would reflect it
-  render(renderer, colourTexture, { viewMode = VIEW.final, background = [0, 0, 0], reference = null, target = null, gain = 1, exact = true } = {}) {
+  render(renderer, colourTexture, { viewMode = VIEW.final, background = [0, 0, 0], reference = null, target = null, gain = 1 } = {}) {
     const u = this.uniforms;
     u.exposure.value = this.exposure * gain;
     u.colour.value = colourTexture;
     u.viewMode.value = viewMode;
     u.background.value.fromArray(background);
     u.reference.value = reference;
-    u.exact.value = exact;
     this.draw(renderer, target);
   }
 }

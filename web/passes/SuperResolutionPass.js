@@ -222,7 +222,7 @@ export class SuperResolutionPass {
   }
 
   // Half floats: MSAA needs a renderable multisample format; 11 bits of mantissa are far below one
-  // display step after tone mapping. Linear: a smaller frame is stretched over the canvas.
+  // display step after tone mapping.
   forwardTarget(width, height, samples) {
     return new THREE.WebGLRenderTarget(width, height, {
       type: THREE.HalfFloatType, samples, depthBuffer: true, minFilter: THREE.LinearFilter, magFilter: THREE.LinearFilter,
@@ -231,7 +231,7 @@ export class SuperResolutionPass {
 
   // The target for a frame at `scale` of the display's pixels per axis (web/motion-resolution.js):
   // the display-sized one at 1, else one of its own size (kept while the scale stays), so that its
-  // clear costs what its pixels do, and without MSAA (the present pass stretches it).
+  // clear costs what its pixels do, and without MSAA (the canvas takes its size, CSS stretches it).
   targetAt(scale) {
     const { width, height } = this.target;
     const w = Math.max(1, Math.round(width * scale)), h = Math.max(1, Math.round(height * scale));

@@ -11,13 +11,12 @@ uniform vec3 background;
 uniform float exposure;
 uniform int viewMode;  // 0 tone-mapped, 1 sRGB only (albedo), 2 as is (filter classes), 3 |final - reference|
 uniform float errorGain;
-uniform bool exact; // colour has the canvas's size; false: a smaller frame (resolution while moving), stretched
 
 in vec2 vUv;
 out vec4 outColor;
 
 void main() {
-  vec4 c = exact ? texelFetch(colour, ivec2(gl_FragCoord.xy), 0) : texture(colour, vUv);
+  vec4 c = texelFetch(colour, ivec2(gl_FragCoord.xy), 0); // the canvas has the colour's size (a smaller frame's too)
   vec3 linear = c.rgb + (1.0 - c.a) * background;
   vec3 display;
   if (viewMode == 1) display = linearToSrgb(linear);
