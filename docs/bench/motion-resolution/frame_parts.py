@@ -4,16 +4,14 @@ Run from the repository root:
     .venv/bin/python docs/bench/motion-resolution/frame_parts.py room 600 0.35
 A still-source page (no live session, the server idle) at size² draws its forward (SR) pass at the
 given render scale, with and without the outer ring and the display history's read, and the
-present pass that stretches it over the canvas, interleaved, 9 rounds. Prints each part's fastest
+present pass over the whole canvas (what a smaller frame cost before it was presented at its own size), interleaved, 9 rounds. Prints each part's fastest
 and median wall time (an idle pipeline to the end of a 1-pixel readPixels: SwiftShader has no
 timer queries); "nothing" is that sync alone.
 """
 import json
 import sys
-import tempfile
-from pathlib import Path
 
-from srssis.bench.harness import chromium, running_server
+from page_fps import scene_page
 
 ROUNDS = 9
 PARTS = """async ([scale, rounds]) => {
@@ -25,8 +23,8 @@ PARTS = """async ([scale, rounds]) => {
   const parts = {
     sr: sr({ outer: true, history: true }), sr_without_ring: sr({ outer: false, history: true }),
     sr_without_history: sr({ outer: true, history: false }),
-    present: () => p.presentPass.render(r, target.texture, { exact: scale === 1 }),
-    present_as_is: () => p.presentPass.render(r, target.texture, { viewMode: 2, exact: scale === 1 }),
+    present: () => p.presentPass.render(r, target.texture), // over the whole canvas, as before 2026-12-24
+    present_as_is: () => p.presentPass.render(r, target.texture, { viewMode: 2 }),
     nothing: () => {},
   };
   const times = Object.fromEntries(Object.keys(parts).map((k) => [k, []]));
@@ -45,12 +43,7 @@ PARTS = """async ([scale, rounds]) => {
 
 
 def main(scene: str, size: int, scale: float) -> None:
-    with tempfile.TemporaryDirectory() as profile, chromium(Path(profile)) as context, \
-            running_server(Path(profile) / "serve.log", "--scene", scene) as url:
-        page = context.new_page()
-        page.set_viewport_size({"width": size + 40, "height": size + 40})
-        page.goto(f"{url}/?scene={scene}&width={size}&height={size}&source=still")
-        page.wait_for_function("() => window.srssis?.stats?.samplesReceived > 0", timeout=120000)
+    with scene_page(scene, size, "&source=still") as page:
         page.wait_for_timeout(3000)  # the first whole frames and the history's first update
         result = page.evaluate(PARTS, [scale, ROUNDS])
         print(f"{scene} {size}² at scale {scale} ({result['size'][0]}×{result['size'][1]}): fastest, median ms "

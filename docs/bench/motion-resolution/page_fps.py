@@ -13,6 +13,7 @@ import os
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from srssis.bench.harness import chromium, running_server
@@ -25,13 +26,20 @@ SECONDS = 15
 WARMUP_S = float(os.environ.get("WARMUP_S", 10))  # 0: counted from the first sample, as before 2026-12-24
 
 
-def main(scene: str, size: int, query: str) -> None:
+@contextmanager
+def scene_page(scene: str, size: int, query: str):
+    """A page of `srssis serve --scene scene` (its own process) at size², once it has a sample."""
     with tempfile.TemporaryDirectory() as profile, chromium(Path(profile)) as context, \
             running_server(Path(profile) / "serve.log", "--scene", scene) as url:
         page = context.new_page()
         page.set_viewport_size({"width": size + 40, "height": size + 40})
         page.goto(f"{url}/?scene={scene}&width={size}&height={size}{query}")
-        page.wait_for_function("() => window.srssis?.stats?.samplesReceived > 0", timeout=60000)
+        page.wait_for_function("() => window.srssis?.stats?.samplesReceived > 0", timeout=120000)
+        yield page
+
+
+def main(scene: str, size: int, query: str) -> None:
+    with scene_page(scene, size, query) as page:
         warm = time.time()
         while time.time() - warm < WARMUP_S:
             page.evaluate(TURN)
