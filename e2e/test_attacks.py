@@ -17,6 +17,7 @@ import pytest
 
 W, H, SCALE = 192, 144, 4
 WINDOW_S = 3.0
+SETTLE_S = 3.0  # seconds of the bystander's frames not judged, before the first window
 JUNK = {"sdp": "v=0\r\ngarbage", "type": "answer"}
 SESSION = {"scene": "cornell", "width": 64, "height": 64}
 
@@ -89,6 +90,10 @@ class Bystander:
         return rate
 
     def holds_up(self, attack) -> None:
+        # settled first: just after the test before it (a page and a session of its own, closed),
+        # the bystander's rate spiked (10.6-12.2 frames/s against 7-9), and a quiet "after" of 4.5
+        # then read as below half of it (a clean-clone run)
+        self.rate(SETTLE_S)
         before = self.rate()
         during = self.rate(attack=attack)
         after = self.rate()
