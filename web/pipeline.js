@@ -88,7 +88,6 @@ class Pipeline {
 
   // The canvas's size in pixels and the forward pass's MSAA.
   setSize(width, height, msaa) {
-    this.displaySize = [width, height];
     this.renderer.setSize(width, height, false);
     this.srPass.setSize(width, height, msaa ? MSAA_SAMPLES : 0);
     this.historyPass.setSize(width, height, this.renderer);
@@ -148,19 +147,20 @@ class Pipeline {
     const target = this.srPass.targetAt(renderScale);
     const colour = this.srPass.render(this.renderer, camera, output, target);
     const background = output === OUTPUT.colour ? this.background : [0, 0, 0];
-    this.fitCanvas(target === this.srPass.target ? this.displaySize : [target.width, target.height]);
+    this.fitCanvas(target);
     this.presentPass.render(this.renderer, colour, { viewMode: present, background, reference, gain });
     this.framesDrawn += 1;
   }
 
-  fitCanvas([width, height]) {
-    const size = this.renderer.getSize(new THREE.Vector2());
-    if (size.x !== width || size.y !== height) this.renderer.setSize(width, height, false);
+  // The canvas's drawing buffer at the size of `target` (the display's: srPass.target).
+  fitCanvas({ width, height }) {
+    const canvas = this.renderer.domElement; // pixel ratio 1: its size is the drawing buffer's
+    if (canvas.width !== width || canvas.height !== height) this.renderer.setSize(width, height, false);
   }
 
   // A pixel-streaming frame ({texture, meta}) on the canvas as it came.
   drawPixels(frame) {
-    this.fitCanvas(this.displaySize);
+    this.fitCanvas(this.srPass.target);
     this.pixelPass.render(this.renderer, frame.texture, frame.meta.width, frame.meta.height);
     this.framesDrawn += 1;
   }
@@ -174,8 +174,8 @@ class Pipeline {
   // The final 8-bit image on the canvas, row 0 at the top, at the canvas's size (a frame drawn
   // smaller while moving: that frame's).
   readPixels() {
-    const { x, y } = this.renderer.getSize(new THREE.Vector2());
-    return readCanvas(this.renderer, x, y);
+    const { width, height } = this.renderer.domElement;
+    return readCanvas(this.renderer, width, height);
   }
 
   // A float readout of a forward-pass output (OUTPUT's names) at pixel centres, rows bottom-up.

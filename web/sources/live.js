@@ -117,14 +117,15 @@ export class LiveSampleSource {
       return;
     }
     if (message.type === 'frame' && Number.isInteger(message.pose_seq)) this.answeredPoseSeq = Math.max(this.answeredPoseSeq, message.pose_seq);
-    if (message.type === 'frame' && Number.isInteger(message.seq) && message.meta && !this.cameLate(message.seq % this.codes)) {
-      this.lastMetaSeq = message.seq % this.codes;
+    const seq = message.type === 'frame' && Number.isInteger(message.seq) && message.meta ? message.seq % this.codes : null;
+    if (seq !== null && !this.cameLate(seq)) {
+      this.lastMetaSeq = seq;
       this.settleOvertaken();
-      this.metas.set(message.seq % this.codes, message);
+      this.metas.set(seq, message);
       if (this.metas.size > KEPT_SEQS) this.metas.delete(this.metas.keys().next().value); // never matched: gone
     }
     this.onMessage?.(message);
-    if (message.type === 'frame' && this.pending === message.seq % this.codes) this.applyCurrentFrame(); // it came first
+    if (seq !== null && this.pending === seq) this.applyCurrentFrame(); // it came first
   }
 
   onVideoFrame() {
