@@ -33,8 +33,8 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   pixels out of the history for good (a dotted pattern at rest, measured on SwiftShader: 11 of
   22 frames of a cheap 80 x 60 cycle skipped). A page that never says gets each frame once.
 - With `predict` "linear" (the default), a new view is rendered where the camera will be when
-  its sample is shown (srssis.predict): the last poses extrapolated by the time since the latest
-  arrived, the render time and one sample interval. A camera that sent no pose for `predict.MAX_GAP_MS` has
+  its sample is shown (srssis.predict): the last poses (and zoom) extrapolated by the time since
+  the latest arrived, the render time and one sample interval, the FOV widened with the turn. A camera that sent no pose for `predict.MAX_GAP_MS` has
   stopped: its exact pose is rendered (and refined), not a guess past it.
 """
 
