@@ -33,8 +33,8 @@ MAX_GAP_MS = 250.0  # poses further apart than this are no motion to extrapolate
 MAX_HORIZON_MS = 500.0
 MAX_MARGIN_DEG = 30.0
 FOV_MARGIN = 0.5  # degrees of FOV per degree turned over the horizon: a turn that changes still lands inside
-MAX_FOV = 150.0  # a widened FOV at most this (shared/camera.schema.json allows up to 179)
-MIN_FOV = 1.0
+MAX_FOV = 150.0  # a widened FOV at most this (shared/camera.schema.json: 1 < fov < 170)
+MIN_FOV = 2.0  # a zoom's guess at least this
 MIN_SHIFT_M = 1e-3
 MIN_TURN_DEG = 0.05
 MIN_ZOOM_DEG = 0.05
@@ -105,7 +105,8 @@ def extrapolate(camera: Camera, motion: Motion, horizon_ms: float, fov_margin: f
     m = camera.matrix.copy()
     m[:3, :3] = Rotation.from_rotvec(motion.angular * horizon_ms).as_matrix() @ m[:3, :3]
     m[:3, 3] = m[:3, 3] + motion.linear * horizon_ms
-    zoomed = min(MAX_FOV, max(MIN_FOV, camera.fov + motion.zoom * horizon_ms))
+    # the zoom's guess stays within MIN_FOV..MAX_FOV; a camera's own FOV outside them is kept
+    zoomed = min(max(MAX_FOV, camera.fov), max(min(MIN_FOV, camera.fov), camera.fov + motion.zoom * horizon_ms))
     margin = min(max_margin_deg, fov_margin * motion.turn_deg_per_ms * horizon_ms)
     fov = max(zoomed, min(MAX_FOV, zoomed + margin))
     return camera.model_copy(update={"matrixWorld": m.T.ravel().tolist(), "fov": fov})

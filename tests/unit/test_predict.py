@@ -86,6 +86,10 @@ def test_a_zoom_is_extrapolated_with_the_pose_and_bounded():
         only_zoom.add(t, _on_path(0.0, yaw_deg_per_ms=0.0, fov=50.0 - 0.15 * t))  # no move, no turn: zooming in
     assert only_zoom.predict(100.0).fov == pytest.approx(50.0 - 0.15 * 133.0)
     assert only_zoom.predict(MAX_HORIZON_MS).fov == MIN_FOV  # bounded below, as above by MAX_FOV
+    wide = PosePredictor()
+    for t in (0.0, 33.0):
+        wide.add(t, _on_path(t, yaw_deg_per_ms=0.0, fov=160.0 + 0.01 * t))  # the schema allows up to 170
+    assert wide.predict(100.0).fov == pytest.approx(160.33)  # its own FOV kept, no wider guess than that
     with_margin = PosePredictor(fov_margin=1.0)
     for t in (0.0, 33.0):
         with_margin.add(t, _on_path(t, fov=50.0 + zoom * t))
