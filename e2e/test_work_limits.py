@@ -1,7 +1,7 @@
 """Bounded, fair, cancellable render work, against a real `srssis serve` (issue 10, item 2): a
 still over the cost cap is refused at once; a still whose client hangs up stops; five concurrent
 stills beside a live session leave it at least half its frame rate (counted by its page:
-stats.framesReceived); SIGTERM in the middle of a render ends the server within 5 s."""
+stats.framesReceived) and never hold its frames for seconds; SIGTERM in the middle of a render ends the server within 5 s."""
 
 import json
 import os
@@ -19,6 +19,7 @@ from srssis.bench.soak import open_page
 from srssis.camera import Camera
 
 CAMERA = Camera.look_at((0, 1, 3.7), (0, 1, 0), fov=40).model_dump()  # cornell's view
+MAX_STALL_S = 4.0  # the longest a live session may go without a frame beside stills
 
 
 def _still(url, width, height, spp, timeout=600):
@@ -78,11 +79,17 @@ class Bystander:
                            "window.srssis.setCamera(c); }", self.k)
 
     def rate(self, seconds: float) -> float:
-        """Frames per second received over `seconds`, moving all along."""
+        """Frames per second received over `seconds`, moving all along; `stall`: the longest time in
+        them without a new frame (to the 0.3 s of its polling)."""
         start, t0 = self.frames(), time.monotonic()
+        last, last_t, self.stall = start, t0, 0.0
         while time.monotonic() - t0 < seconds:
             self.move()
             time.sleep(0.3)
+            frames, now = self.frames(), time.monotonic()
+            if frames != last:
+                last, last_t = frames, now
+            self.stall = max(self.stall, now - last_t)
         return (self.frames() - start) / (time.monotonic() - t0)
 
     def _until(self, predicate, timeout, what):
@@ -103,20 +110,25 @@ def test_five_stills_beside_a_live_session_leave_it_half_its_frame_rate(browser,
             threads = [threading.Thread(target=lambda: results.append(_still(url, 256, 256, 64)), daemon=True) for _ in range(5)]
             for t in threads:
                 t.start()
-            # five 256² stills at 64 spp: ten passes, minutes here beside a session. A pass (PASS_COST paths:
-            # 6-9 s here) holds the session's frames, then the stills wait 4 passes' time (STILL_SHARE): a
-            # window of 20 s from their arrival was mostly that first pass on a slow day (0.46-0.49 of the
-            # rate before, old code too); 40 s take in the hold after it, and the first still is done sooner after
+            # five 256² stills at 64 spp: 40 passes, minutes here beside a session. A pass (STILL_PASS_COST
+            # paths: 1-2 s here) holds the session's frames, then the stills wait 4 passes' time (STILL_SHARE).
+            # With passes of 2²¹ paths (6-9 s) a window of 20 s from their arrival was mostly that first pass
+            # on a slow day (0.46-0.49 of the rate before); 40 s take in the holds after it
             during = bystander.rate(40.0)
+            stall = bystander.stall
             busy = sum(t.is_alive() for t in threads)
             bystander._until(lambda: results, 180, "a first still")  # the stills are served too, beside it
         finally:
             bystander.page.close()
     print(f"bystander: {before:.2f} frames/s before, {during:.2f} beside five stills ({busy} of them still "
-          f"rendering at the end of the window); the first still took {results[0][2]:.0f} s")
+          f"rendering at the end of the window), {stall:.1f} s at most without a frame; the first still took "
+          f"{results[0][2]:.0f} s")
     assert busy >= 1  # the window was beside them
     assert results[0][0] == 200
     assert before > 0.5 and during >= 0.5 * before
+    # no pass of theirs holds its frames for long: passes of PASS_COST paths (2²¹) did for 5.8 s here,
+    # passes of STILL_PASS_COST (2¹⁹) for 1.6 s
+    assert stall <= MAX_STALL_S
 
 
 def _gone_or_zombie(pid: int) -> bool:

@@ -29,7 +29,8 @@ log = logging.getLogger(__name__)
 DEFAULT_MAX_DEPTH = 8
 MAX_DEPTH_RANGE = (1, 64)
 PASS_SPP = 32  # progressive passes of this many paths per pixel keep kernels compiled once
-PASS_COST = 2**21  # path samples per pass at most (fewer spp per pass for larger images): the unit of render work
+PASS_COST = 2**21  # path samples per live job at most (fewer spp for larger images): the unit of live render work
+STILL_PASS_COST = 2**19  # per progressive pass (stills, render, references): it holds live frames (README "Render work")
 MAX_SENSORS = 8  # sensors (films) kept per sampler, one per padded size, least recently used dropped,
 SENSOR_PIXELS = 2**22  # and at most this many film pixels in all (the last one used is always kept)
 MAX_INTEGRATORS = 16  # integrators kept per sampler (one per spec), least recently used dropped
@@ -67,8 +68,8 @@ def spp_within(pixels: int, cost: int = PASS_COST) -> int:
 
 def pass_spp_for(width: int, height: int) -> int:
     """The spp of a full progressive pass at width × height: PASS_SPP, or fewer where that would
-    exceed PASS_COST path samples (so no pass holds the render thread for long)."""
-    return min(PASS_SPP, spp_within(width * height))
+    exceed STILL_PASS_COST path samples (so no pass holds the render thread for long)."""
+    return min(PASS_SPP, spp_within(width * height, STILL_PASS_COST))
 
 
 def progressive_plan(width: int, height: int, spp: int) -> list[int]:
@@ -372,7 +373,7 @@ class Sampler:
                            max_depth: int | None = None, progress: Progress | None = None,
                            start: Sample | None = None, on_pass: Callable[[Sample], None] | None = None,
                            footprint: float = 0.0) -> Sample:
-        """An spp-path render in passes of PASS_SPP (fewer spp per pass above PASS_COST path samples:
+        """An spp-path render in passes of PASS_SPP (fewer spp per pass above STILL_PASS_COST path samples:
         progressive_plan): what `srssis render`, the still-frame service and the references all do,
         so the same inputs give the same bits everywhere. Raising from `progress` stops it there.
 

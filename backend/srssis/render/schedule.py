@@ -9,7 +9,7 @@ Two kinds of work wait here: live jobs (one sample frame of a session: one step 
   A still pass of d seconds run while sessions were active holds the stills back for
   d·(1 − share)/share seconds; a still that arrives beside active sessions is held `live_gap_s`
   first. While held, live jobs run as they come; once the hold is over, the still's next pass goes
-  before waiting live jobs (which then wait for one pass, the unit of render work: PASS_COST).
+  before waiting live jobs (which then wait for one pass: at most STILL_PASS_COST path samples).
   Wall time, not render time: a session's frame is mostly encoding and sending, so its render
   time alone would starve the stills.
 - **Sessions round-robin**: live jobs are queued per owner (the session); the owner served goes to

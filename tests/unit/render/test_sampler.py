@@ -218,9 +218,11 @@ def test_a_progressive_render_stops_at_the_pass_whose_progress_raises(sampler, s
 
 
 def test_large_renders_go_in_passes_of_bounded_cost():
-    from srssis.render.sampler import PASS_COST, PASS_SPP, progressive_plan
+    from srssis.render.sampler import PASS_SPP, STILL_PASS_COST, progressive_plan
 
-    assert progressive_plan(256, 256, 80) == [PASS_SPP, PASS_SPP, 16]  # up to 256² as ever: 32 spp a pass
-    plan = progressive_plan(1024, 1024, 32)  # one pass of 32 spp here held the render thread 28-57 s
-    assert sum(plan) == 32 and all(1024 * 1024 * n <= PASS_COST for n in plan)
+    assert progressive_plan(128, 128, 80) == [PASS_SPP, PASS_SPP, 16]  # up to 128²: 32 spp a pass
+    assert progressive_plan(256, 256, 20) == [8, 8, 4]  # a 256² pass of 32 spp held live sessions 6-9 s here
+    plan = progressive_plan(512, 512, 32)
+    assert sum(plan) == 32 and all(512 * 512 * n <= STILL_PASS_COST for n in plan)
+    assert progressive_plan(1024, 1024, 3) == [1, 1, 1]  # one pass of 32 spp here held the render thread 28-57 s
     assert progressive_plan(4096, 4096, 3) == [1, 1, 1]  # one spp is the least a pass can be

@@ -195,7 +195,7 @@ class LiveSession:
         """One render on the shared render thread(s), in the service's turn (live first, sessions
         round-robin), timed for the cost model by its own render and denoising time (the wait for
         its turn is the other sessions' share: scheduler.py). No job costs more than one pass of
-        render work (PASS_COST path samples, at least 1 spp)."""
+        live render work (PASS_COST path samples, at least 1 spp)."""
         pixels = step.width * step.height
         spp = min(step.spp, spp_within(pixels))
         denoise = self.options.denoise if self.options.framer.streams_irradiance else denoising.OFF
