@@ -7,11 +7,14 @@ the FOV: linearly, within MIN_FOV..MAX_FOV).
   rested, then moved again), or a horizon of 0: the last pose, exactly.
 - The horizon is clamped to `max_horizon_ms`: past that, a guess is worse than the last pose.
 - A shift under `MIN_SHIFT_M`, a turn under `MIN_TURN_DEG` and a zoom under `MIN_ZOOM_DEG` over
-  the horizon: the last pose exactly. The page re-sends a camera its orbit controls re-derived (float noise, 1e-7), and a
-  guess from that noise would be a new view to render, and then the exact pose once more.
+  the horizon: the last pose exactly. The page re-sends a camera its orbit controls re-derived
+  (float noise, 1e-7), and a guess from that noise would be a new view to render, and then the
+  exact pose once more.
 - `fov_margin` (degrees of vertical FOV per degree the camera would turn in the horizon) widens
   the sample's FOV with the angular speed, up to `max_margin_deg`, so that a turn that slows or
-  speeds up still lands inside the sample. 0 keeps the FOV as it is.
+  speeds up still lands inside the sample. 0 keeps the FOV as it is; `FOV_MARGIN` by default
+  (docs/bench/history.md: +1.4 / +1.0 dB in cornell's motion table at x2 / x4, the other scenes
+  within 0.24 dB).
 
 Pure NumPy/SciPy on shared Camera states: the live session (srssis.serve.session.scheduler) and
 the bench's motion table (srssis.bench.motion) use the same code. Times are the client's, in ms
