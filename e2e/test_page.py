@@ -86,9 +86,12 @@ def test_a_first_visit_says_what_is_happening(page, server, tmp_path, scene):
     _wait(page, "() => window.srssis.status.state === 'converged'", what="a converged view")
     status = page.evaluate("() => window.srssis.status")
     history = status["history"]
-    assert history[:4] == ["loading", "connecting", "waiting", "first-frame"], history
+    after = history[2:]
+    while after[:2] == ["retrying", "connecting"]:  # an offer the server gave up before a busy page answered
+        after = after[2:]
+    assert history[:2] == ["loading", "connecting"] and after[:2] == ["waiting", "first-frame"], history
     # then refining until converged; a fast server's second frame can converge with no refining between
-    assert history[-1] == "converged" and set(history[4:-1]) <= {"refining"}, history
+    assert after[-1] == "converged" and set(after[2:-1]) <= {"refining"}, history
     assert re.match(r"converged: \d+ spp", status["text"]) and page.locator("#status").inner_text() == status["text"]
     lit = _luminance(page)
     print(f"{scene}: first view's mean luminance {lit:.1f}")

@@ -131,3 +131,33 @@ def test_closing_the_tab_ends_its_session_at_once(browser, server):
     released = _wait(lambda: _session_count(server) == 0, 10, "the closed tab's session to end") - closed
     print(f"released {released:.2f} s after the tab closed")
     assert released < 2.0
+
+
+# The page's first answer held past the server's answer_timeout_s (10 s), as a page whose main
+# thread a heavy scene holds once did in CI (billiards: "no answer within 10 s", then the page's
+# answer refused with 404 and no retry).
+HOLD_FIRST_ANSWER = """(() => {
+  const fetchNow = window.fetch.bind(window);
+  let held = false;
+  window.fetch = async (url, options) => {
+    if (!held && String(url).endsWith('/answer')) {
+      held = true;
+      await new Promise((resolve) => setTimeout(resolve, 12000));
+    }
+    return fetchNow(url, options);
+  };
+})();"""
+
+
+def test_an_offer_the_server_gave_up_before_the_answer_is_followed_by_a_new_session(page, server):
+    page.add_init_script(HOLD_FIRST_ANSWER)
+    _open_page(page, server)
+    session = page.evaluate("() => window.srssis.connect()")  # resolves once a session is open
+    stats = page.evaluate("() => window.srssis.stats")
+    history = page.evaluate("() => window.srssis.status.history")
+    assert session and stats["retries"] == 1 and stats["connection"] == "open", (stats, history)
+    assert "retrying" in history, history
+    _wait(lambda: _frames(page) >= 1, 30, "a frame of the new session")
+    assert _session_count(server) == 1  # the first, given up, is gone
+    page.evaluate("() => window.srssis.disconnect()")
+    _wait(lambda: _session_count(server) == 0, 15, "the session to close")

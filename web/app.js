@@ -47,11 +47,13 @@ export class App {
     addEventListener('resize', () => { this.resize(); this.requestFrame(); });
     this.pipeline.setOptions(this.options);
     if (this.options.ui) this.ui = createUi(this);
+    // the first frame (its shaders compiled, seconds for a heavy scene on a software GPU) before the
+    // live session: the server gives up an offer the page does not answer within answer_timeout_s
+    const first = this.requestFrame();
     if (this.options.auto) {
-      if (this.options.source === 'live') this.connect().catch((e) => this.setStatus(`live: ${e.message}`));
+      if (this.options.source === 'live') first.then(() => this.connect()).catch((e) => this.setStatus(`live: ${e.message}`));
       else this.requestSample().catch((e) => this.setStatus(`still: ${e.message}`));
     } else this.status.set('idle', `${this.options.scene} loaded; no samples until asked (auto=0)`);
-    this.requestFrame();
   }
 
   // what the view loop measures, and the live session's counters

@@ -61,6 +61,10 @@ export class StatusLine {
       else if (this.noticeTag === 'session') this.clearNotice(); // what went wrong before is over
       this.retrying = 0;
       this.set('waiting', 'connected: the server is rendering the first frame…');
+    } else if (name === 'retry' && d.error.expired) {
+      this.retrying = d.attempt;
+      this.set('retrying', `answered too late: a new session in ${d.inS.toFixed(1)} s (try ${d.attempt + 1})`);
+      this.notice('The page answered the server\'s offer after the server had given it up (this page was busy: a heavy scene). It opens a new session.', { kind: 'warn', tag: 'session' });
     } else if (name === 'retry') {
       const full = d.error.status === 503;
       const why = full ? 'The server is busy: it streams as many live sessions as it takes'

@@ -78,6 +78,7 @@ export class LiveSampleSource {
       };
       setTimeout(() => reject(new Error('the data channel did not open')), CHANNEL_OPEN_TIMEOUT_MS);
     });
+    opened.catch(() => {}); // awaited below; a connect that fails before that must not leave it unhandled
     this.video = document.createElement('video');
     this.video.muted = true;
     this.video.playsInline = true;
@@ -94,7 +95,9 @@ export class LiveSampleSource {
       headers: { 'Content-Type': 'application/json', ...bearer(this.token) },
       body: JSON.stringify({ sdp: this.pc.localDescription.sdp, type: 'answer' }),
     });
-    if (!answered.ok) throw await refusal(answered, 'answer');
+    // 404: the server released the session it offered, unanswered for too long (a page whose main
+    // thread a heavy scene held): a new session is worth trying, not a refusal
+    if (!answered.ok) throw Object.assign(await refusal(answered, 'answer'), { expired: answered.status === 404 });
     await opened;
     this.setState('open');
   }

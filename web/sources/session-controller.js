@@ -5,15 +5,19 @@
 // is reopened after REOPEN_MS, with the options of the moment. A server that is full (503) or a
 // client over its quota (429) is asked again after its Retry-After, backing off (doubling, at most
 // shared/protocol.json limits.session.retry_max_s) until it takes the session; so is a server that
-// cannot be reached. Every step is told to onEvent(name, detail), for the page's status line.
+// cannot be reached, and, EXPIRED_RETRIES times, one that released its offer before the page
+// answered it. Every step is told to onEvent(name, detail), for the page's status line.
 const FIRST_FRAME_TIMEOUT_MS = 15000;
 const REOPEN_MS = 2000;
 const DROPPED = ['failed', 'disconnected', 'closed'];
 const RETRIED = [503, 429];
+const EXPIRED_RETRIES = 3; // a page too slow to answer within answer_timeout_s every time: say so, don't loop
 const NO_FRAMES = { framesReceived: 0, framesMatched: 0, framesLate: 0, framesDropped: 0, framesSkipped: 0, colourError: null };
 
-// Whether a failed connect is worth trying again: the server is busy, or not reachable (fetch's TypeError).
-const retryable = (error) => RETRIED.includes(error?.status) || (error instanceof TypeError && error.status === undefined);
+// Whether a failed connect is worth trying again: the server is busy, or not reachable (fetch's
+// TypeError), or its offer expired before the answer (the first tries).
+const retryable = (error, expired) => RETRIED.includes(error?.status) || (error instanceof TypeError && error.status === undefined)
+  || (error?.expired === true && expired <= EXPIRED_RETRIES);
 
 export class SessionController {
   // open(handlers): a new, unconnected LiveSampleSource with these handlers; onOpen(source) once it
@@ -49,12 +53,13 @@ export class SessionController {
     this.disconnect();
     const attempt = {};
     this.attempt = attempt;
-    for (let tries = 0; ; tries += 1) {
+    for (let tries = 0, expired = 0; ; tries += 1) {
       try {
         return await this.connectOnce(attempt, tries);
       } catch (error) {
         if (this.attempt !== attempt) return null; // ended or replaced meanwhile: not this call's error any more
-        if (!retryable(error)) {
+        if (error?.expired) expired += 1;
+        if (!retryable(error, expired)) {
           this.connection = 'refused';
           this.attempt = null;
           this.onEvent('refused', { error });
