@@ -97,6 +97,8 @@ def test_a_first_visit_says_what_is_happening(page, server, tmp_path, scene):
     print(f"{scene}: first view's mean luminance {lit:.1f}")
     assert lit > LIT[scene]
     _screenshot(page, tmp_path, f"first-visit-{scene}")
+    if "retrying" in history:  # the expired offer's answer and release, logged by the browser as failed loads
+        errors = [e for e in errors if "status of 404" not in e]
     assert not errors, errors
 
 

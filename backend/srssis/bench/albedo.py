@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from srssis.bench.client import read_buffer, read_pixels
+from srssis.bench.client import draw_and_read, read_buffer
 from srssis.bench.metrics import psnr, ssim
 from srssis.bench.references import CEILING_SEEDS
 from srssis.bench.rows import ALBEDO_CENTRES, ALBEDO_FOOTPRINT, ALBEDO_MSAA, ALBEDO_ONE_TAP, AlbedoRow
@@ -105,8 +105,7 @@ def client_albedo(page, readout: str, **options) -> np.ndarray:
     if readout == ALBEDO_CENTRES:
         return np.flipud(read_buffer(page, "albedo")[..., :3]).astype(np.float64)
     page.evaluate("() => window.srssis.setOptions({view: 'albedo', msaa: true})")
-    page.evaluate("() => window.srssis.renderFrame()")
-    return srgb_decode(read_pixels(page)[..., :3])
+    return srgb_decode(draw_and_read(page)[..., :3])
 
 
 def measure(page, view, sampler: Sampler, spp: int = ALBEDO_SPP, defaults: dict | None = None) -> list[AlbedoRow]:

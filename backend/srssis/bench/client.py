@@ -52,7 +52,16 @@ def floats(b64: str, width: int, height: int) -> np.ndarray:
 
 def read_pixels(page) -> np.ndarray:
     """The final 8-bit image, row 0 at the top."""
-    r = page.evaluate("() => window.srssis.readPixels()")
+    return _pixels(page.evaluate("() => window.srssis.readPixels()"))
+
+
+def draw_and_read(page) -> np.ndarray:
+    """A whole frame drawn and read in one task: a frame drawn smaller in between (the camera just
+    set counts as moving) would leave the canvas at its size."""
+    return _pixels(page.evaluate("() => window.srssis.renderFrame().then(() => window.srssis.readPixels())"))
+
+
+def _pixels(r: dict) -> np.ndarray:
     return np.frombuffer(base64.b64decode(r["data"]), np.uint8).reshape(r["height"], r["width"], 4)
 
 

@@ -41,7 +41,7 @@ from srssis.render import denoise, jitter
 from srssis.render.sampler import Sample, Sampler
 from srssis.twin.superres import SampleFrame, ViewBuffers, bilinear_irradiance
 from srssis.bench import upscale
-from srssis.bench.client import open_client, read_buffer, read_pixels, sample_message
+from srssis.bench.client import draw_and_read, open_client, read_buffer, sample_message
 from srssis.bench.rows import (ACCUMULATED, DENOISED, JITTERED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME,  # noqa: F401
                                NO_HISTORY, SRSSIS, QualityRow)  # ACCUMULATED and the live natives: srssis.bench.live's
 from srssis.bench.video import transmit, transmit_irradiance
@@ -108,8 +108,7 @@ def sample_frame(sample: Sample, encoded: np.ndarray, mapping: codec.Mapping) ->
 def redraw(page, **options) -> np.ndarray:
     if options:
         page.evaluate("(o) => window.srssis.setOptions(o)", options)
-    page.evaluate("() => window.srssis.renderFrame()")
-    return read_pixels(page)[..., :3].astype(np.float64) / 255.0
+    return draw_and_read(page)[..., :3].astype(np.float64) / 255.0
 
 
 def show_samples(page, scene: str, messages: list[dict], **options) -> np.ndarray:
