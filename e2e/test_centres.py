@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from srssis.bench.albedo import client_materials
-from srssis.bench.client import open_client, read_buffer, read_composed, read_pixels, sample_message
+from srssis.bench.client import draw_and_read, open_client, read_buffer, read_composed, sample_message
 from srssis.stream.display import srgb8
 from srssis.twin.footprint import surface_buffers
 from srssis.render.sampler import Sampler
@@ -101,8 +101,7 @@ def test_the_msaa_frame_differs_from_shading_every_fragment_only_at_edges(page):
     frames = {}
     for centres in (False, True):
         page.evaluate("(c) => window.srssis.setOptions({centres: c})", centres)
-        page.evaluate("() => window.srssis.renderFrame()")
-        frames[centres] = read_pixels(page)[..., :3].astype(int)
+        frames[centres] = draw_and_read(page)[..., :3].astype(int)
     page.evaluate("() => window.srssis.setOptions({centres: false})")
     diff = np.abs(frames[True] - frames[False]).max(-1)
     edges = _edges(page)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from srssis.bench.albedo import client_materials, surface_inputs
-from srssis.bench.client import open_client, read_buffer, read_pixels, read_sample_buffers, sample_message
+from srssis.bench.client import draw_and_read, open_client, read_buffer, read_sample_buffers, sample_message
 from srssis.stream import codec
 from srssis.camera import Camera
 from srssis.stream.display import srgb8, to_display
@@ -81,8 +81,7 @@ def test_shader_matches_numpy_twin(loaded, outer, interpolate):
     page = loaded
     alpha = 0.4
     options = page.evaluate("(o) => window.srssis.setOptions(o)", {"outer": outer, "interpolate": interpolate, "alpha": alpha, "view": "final"})
-    page.evaluate("() => window.srssis.renderFrame()")
-    shader = read_pixels(page)[..., :3]
+    shader = draw_and_read(page)[..., :3]
     position, normal = (read_buffer(page, n) for n in ("position", "normal"))
     params = Params.from_dict(options)
     albedo, emissive = _twin_surface(page, params)
@@ -121,13 +120,11 @@ def test_albedo_footprint_taps_match_the_twin(loaded, taps):
 def test_albedo_and_filter_views(loaded):
     page = loaded
     page.evaluate("() => window.srssis.setOptions({view: 'albedo', outer: true})")
-    page.evaluate("() => window.srssis.renderFrame()")
-    shown = read_pixels(page)[..., :3].astype(int)
+    shown = draw_and_read(page)[..., :3].astype(int)
     albedo = np.flipud(read_buffer(page, "albedo")[..., :3])
     assert np.abs(shown - srgb8(albedo).astype(int)).max() <= 1
     page.evaluate("() => window.srssis.setOptions({view: 'filter'})")
-    page.evaluate("() => window.srssis.renderFrame()")
-    pixels = read_pixels(page)[..., :3].reshape(-1, 1, 3).astype(int)
+    pixels = draw_and_read(page)[..., :3].reshape(-1, 1, 3).astype(int)
     classes = np.rint(255 * np.array([(0.1, 0.75, 0.2), (1.0, 0.55, 0.0), (0.85, 0.1, 0.1), (0, 0, 0)])).astype(int)
     nearest = np.abs(pixels - classes[None]).max(-1)  # within a rounding step of a class colour (or background)
     assert (nearest.min(-1) <= 1).all()
@@ -145,8 +142,7 @@ def test_skipped_work_changes_no_pixel(loaded, alpha, interpolate):
     for name, conditional, prepass in (("default", True, False), ("always", False, False), ("prepass", True, True)):
         page.evaluate("(o) => window.srssis.setOptions(o)", {"outer": True, "interpolate": interpolate, "alpha": alpha, "view": "final",
                                                             "conditional": conditional, "prepass": prepass})
-        page.evaluate("() => window.srssis.renderFrame()")
-        shown[name] = read_pixels(page)[..., :3], read_buffer(page, "irradiance")[..., :3]
+        shown[name] = draw_and_read(page)[..., :3], read_buffer(page, "irradiance")[..., :3]
     page.evaluate("() => window.srssis.setOptions({conditional: true, prepass: false})")  # the defaults
     image, irr = shown["default"]
     assert irr.max() > 0
