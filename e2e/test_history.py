@@ -73,7 +73,8 @@ def test_history_update_and_blend_match_the_twin(page, server, scene):
     history's texels and the frame's irradiance against the twin's, from the client's own inputs."""
     start = scene.poses["default"].with_aspect(W / H)
     sampler = Sampler(scene)
-    older = sampler.render(_moved(start, -0.2, 3).with_aspect(W / H), W // SCALE, H // SCALE, spp=16, seed=1)
+    # more paths than the newer: its hits, halved by the move (motion_decay), stand out of the tolerances
+    older = sampler.render(_moved(start, -0.2, 3).with_aspect(W / H), W // SCALE, H // SCALE, spp=64, seed=1)
     newer = sampler.render(start.with_jitter((0.25, -0.25)), W // SCALE, H // SCALE, spp=16, seed=2)
     first, second = _moved(start, -0.1, 2), start  # the second: where the jittered sample lands exactly
     open_client(page, server, scene=SCENE, width=W, height=H, msaa=0, scale=SCALE)
@@ -83,7 +84,7 @@ def test_history_update_and_blend_match_the_twin(page, server, scene):
     frame_b = _frame(page, "newer")
     s = twin.settings()
     h1 = twin.update(None, view_a, first, frame_a, SCALE, older.spp, s)
-    h2 = twin.update(h1, view_b, second, frame_b, SCALE, newer.spp, s)
+    h2 = twin.update(h1, view_b, second, frame_b, SCALE, newer.spp, s, moved=True)
     ours = _client_history(page)
     covered = view_b.covered
     assert covered.mean() > 0.95
@@ -93,6 +94,9 @@ def test_history_update_and_blend_match_the_twin(page, server, scene):
     kept = covered & (h2.weight > 0.01 * newer.spp) & weight_close
     assert (h2.weight[covered] > 0.9 * newer.spp).mean() > 0.2  # the jittered sample lands on a quarter of the pixels
     assert ((h1.weight > 0.5 * older.spp) & covered).mean() > 0.0  # and the first sample's hits were carried over
+    undecayed = twin.update(h1, view_b, second, frame_b, SCALE, newer.spp, s).weight
+    apart = np.abs(undecayed - h2.weight) > 0.02 * newer.spp + 0.01 * h2.weight
+    assert apart[covered].mean() > 0.005, "too few hits carried over to see whether the shader decays them"
     rel = np.abs(ours.irradiance - h2.irradiance).max(-1) / np.maximum(h2.irradiance.max(-1), 1e-3)
     assert (rel[kept] < 5e-3).mean() > 0.995, np.percentile(rel[kept], 99.9)
 
@@ -218,3 +222,18 @@ def test_a_live_resting_view_gets_every_jitter_grid_into_the_history(page, serve
           f"{stats['samplesReceived']} samples taken in; "
           f"{covered:.3f} of the pixels hold their own grid's hit")
     assert covered > 0.97
+
+
+def test_the_history_is_capped_once_the_camera_moved_not_by_a_jitter_grid(page, server):
+    """HistoryPass's own decision (cameraMoved), on sample metadata: a resting view's jittered grids
+    are one view (its history keeps max_weight hits), a moved camera or another size is not."""
+    open_client(page, server, scene="cornell", width=64, height=48, scale=2)
+    camera = Camera.look_at((0, 1, 3.7), (0, 1, 0), fov=40).model_dump()
+    shifted = Camera.look_at((0.01, 1, 3.7), (0.01, 1, 0), fov=40).model_dump()
+    meta = lambda cam, jit=None, w=32: {"camera": {**cam, **({"jitter": jit} if jit else {})}, "width": w, "height": 24}
+    cases = [(meta(camera, [0.25, -0.25]), None), (meta(camera, [0.25, -0.25]), meta(camera)),
+             (meta(camera, [-0.25, 0.25]), meta(camera, [0.25, -0.25])), (meta(shifted), meta(camera)),
+             (meta(camera, w=16), meta(camera)), (meta({**camera, "fov": 41}), meta(camera))]
+    moved = page.evaluate("""async (cases) => { const { cameraMoved } = await import('/web/passes/HistoryPass.js');
+      return cases.map(([m, last]) => cameraMoved(m, last)); }""", cases)
+    assert moved == [False, False, False, True, True, True]

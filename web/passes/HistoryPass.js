@@ -20,6 +20,19 @@ function sameView(a, b) {
   return viewKey(a) === viewKey(b);
 }
 
+// A sample's view with its jitter left out: the resting view whose jitter cycle it belongs to.
+function restingViewKey(meta) {
+  const { jitter, ...camera } = meta.camera;
+  return viewKey(meta, camera);
+}
+
+// Whether the camera moved from the sample `last` (metadata, or none) to `meta`: their views
+// differ, jitter aside (a resting view's jittered grids are one view). The history's weight then
+// decays (motion_decay).
+export function cameraMoved(meta, last) {
+  return Boolean(last) && restingViewKey(meta) !== restingViewKey(last);
+}
+
 // How much more the filter's estimate counts while a resting view's jitter cycle of `cycle` grids
 // has `grids` of them taken in (shared/constants.json history.incomplete_cycle_power). Twin:
 // srssis.twin.history.filter_boost.
@@ -52,7 +65,7 @@ export class HistoryPass {
     this.updateUniforms = {
       samples: { value: null }, hasSample: { value: false }, sampleLayer: { value: 0 }, sampleSize: { value: [1, 1] },
       sampleViewProjection: { value: new THREE.Matrix4() }, sampleView: { value: new THREE.Matrix4() },
-      magnification: { value: 2 }, radiusPx: { value: settings.radius_px }, sampleSpp: { value: 1 }, maxWeight: { value: settings.max_weight },
+      magnification: { value: 2 }, radiusPx: { value: settings.radius_px }, sampleSpp: { value: 1 }, maxWeight: { value: settings.max_weight }, priorDecay: { value: 1 },
     };
     this.raw = { value: null }; // the update's `history`: the raw one it accumulates onto
     this.filterPass = new HistoryFilterPass(shaders, this.uniforms, settings);
@@ -62,6 +75,7 @@ export class HistoryPass {
     this.current = 0;
     this.integrated = null; // the sample frame the history last took in
     this.before = null; // what the history was before it took that frame in (a refinement of it starts there)
+    this.moved = false; // the camera moved between the samples of the last update (motion_decay)
     this.cycleView = null; // the resting view whose jitter grids these are (its camera without the jitter, and size)
     this.grids = new Set();
   }
@@ -112,6 +126,7 @@ export class HistoryPass {
     this.point(this.current);
     this.integrated = null;
     this.before = null;
+    this.moved = false;
     this.cycleView = null;
     this.grids = new Set();
     this.uniforms.historyFilterWeight.value = this.settings.filter_weight;
@@ -121,8 +136,8 @@ export class HistoryPass {
   // have their grid's exact hit sit beside pixels that do not yet, which showed as a dotted
   // pattern along edges; the filter's estimate counts for more meanwhile.
   trackCycle(meta, magnification) {
-    const { jitter, ...camera } = meta.camera;
-    const view = viewKey(meta, camera);
+    const { jitter } = meta.camera;
+    const view = restingViewKey(meta);
     if (view !== this.cycleView) {
       this.cycleView = view;
       this.grids = new Set();
@@ -145,7 +160,10 @@ export class HistoryPass {
   // history from before that one (the server's refinement already holds the earlier paths).
   update(renderer, camera, frame, packed, magnification) {
     const refines = this.integrated && sameView(frame.meta, this.integrated.meta) && frame.meta.spp > this.integrated.meta.spp;
-    if (!refines) this.before = this.readState();
+    if (!refines) {
+      this.before = this.readState();
+      this.moved = cameraMoved(frame.meta, this.integrated?.meta);
+    }
     this.setRead(this.before);
     const u = this.updateUniforms;
     u.samples.value = packed;
@@ -156,6 +174,7 @@ export class HistoryPass {
     u.sampleView.value.copy(frame.camera.matrixWorldInverse);
     u.magnification.value = magnification;
     u.sampleSpp.value = frame.meta.spp;
+    u.priorDecay.value = this.moved ? this.settings.motion_decay : 1;
     const written = 1 - this.before.index;
     renderer.setRenderTarget(this.targets[written]);
     const clear = [renderer.getClearColor(new THREE.Color()), renderer.getClearAlpha()];

@@ -23,6 +23,7 @@ uniform float magnification; // display pixels per sample texel
 uniform float radiusPx;
 uniform float sampleSpp; // the newest sample's paths per texel: what an exact hit weighs
 uniform float maxWeight; // in exact hits of the newest sample
+uniform float priorDecay; // what the history's weight is multiplied by: motion_decay once the camera moved, else 1
 
 layout(location = 0) out highp uvec4 outPacked;
 
@@ -51,7 +52,7 @@ float directHit(vec3 P, vec3 n, out vec3 I) {
 void main() {
   vec3 n = normalize(vWorldNormal) * (gl_FrontFacing ? 1.0 : -1.0);
   vec3 prior, hit;
-  float pw = min(historyLookup(vWorldPosition, n, prior), maxWeight * sampleSpp);
+  float pw = min(historyLookup(vWorldPosition, n, prior), maxWeight * sampleSpp) * priorDecay;
   float hw = directHit(vWorldPosition, n, hit);
   float total = pw + hw;
   vec3 mean = total > 0.0 ? (prior * pw + hit * hw) / total : vec3(0.0);

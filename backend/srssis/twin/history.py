@@ -8,8 +8,8 @@ pixel's point (spp · (1 − d / radius)², d in display pixels, 0 from one pixe
 depth and normal agree. The history adds it to what it had for the same point (`lookup`: the point
 projected into the camera the history was written at, the nearest texel, kept where depth and
 normal agree), a weighted mean whose weight is capped at `max_weight` hits of the newest sample's
-paths. A sample that refines the last one (its view, more paths) replaces it instead. The history
-the frame reads is its hits filtered over each pixel's 3 × 3 neighbours (`spatial`). Every frame
+paths, and multiplied by `motion_decay` once the camera moved. A sample that refines the last one (its view,
+more paths) replaces it instead. The history the frame reads is its hits filtered over each pixel's 3 × 3 neighbours (`spatial`). Every frame
 then mixes that with the joint bilateral estimate (`blend`), which counts for
 `filter_weight` exact hits of the newest sample (nothing where no sample saw the point), more
 while a resting view's jitter cycle is incomplete (`filter_boost`), less where it disagrees with
@@ -96,18 +96,19 @@ def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, m
 
 
 def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, sample: SampleFrame, magnification: float,
-           spp: float, s: dict | None = None) -> HistoryFrame:
+           spp: float, s: dict | None = None, moved: bool = False) -> HistoryFrame:
     """The history after `sample` (of `spp` paths per texel) came, written at the display camera
     `camera` over the display pixels `view` covers (its pixel-centre points and normals). A sample
     that refines the one taken in last (its view, more paths) is taken in over the history from
-    before that one (HistoryPass.update), so it replaces it."""
+    before that one (HistoryPass.update), so it replaces it. `moved`: the sample's view (its jitter
+    aside) is not the last one's, and the history's weight decays by `motion_decay`."""
     s = s or settings()
     h, w = view.covered.shape
     mask = view.covered.ravel()
     pos = view.position.reshape(-1, 3)[mask].astype(np.float64)
     nrm = view.normal.reshape(-1, 3)[mask].astype(np.float64)
     prior, prior_w = lookup(history, pos, nrm, s)
-    prior_w = np.minimum(prior_w, s["max_weight"] * spp)
+    prior_w = np.minimum(prior_w, s["max_weight"] * spp) * (s["motion_decay"] if moved else 1.0)
     hit, hit_w = direct_hits(sample, pos, nrm, magnification, spp, s)
     total = prior_w + hit_w
     mean = (prior * prior_w[:, None] + hit * hit_w[:, None]) / np.maximum(total, 1e-12)[:, None]

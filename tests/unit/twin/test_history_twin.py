@@ -77,6 +77,25 @@ def test_the_history_follows_a_moved_camera_and_rejects_another_surface():
     assert history.lookup(state, mv.position.reshape(-1, 3), flipped)[1].max() == 0
 
 
+def test_once_the_camera_moved_the_historys_weight_decays_and_a_jitter_grid_keeps_it():
+    camera = Camera.look_at((0.0, 0.0, 2.0), (0.0, 0.0, 0.0), fov=50, aspect=W / H)
+    view = _view(camera)
+    s = history.settings()
+    state = None
+    for offset in jitter.sequence(K):  # a resting cycle: one exact hit of 4 paths on every pixel
+        state = history.update(state, view, camera, _sample(camera.with_jitter(offset)), K, spp=4)
+    moved = Camera.look_at((0.05, 0.0, 2.0), (0.05, 0.0, 0.0), fov=50, aspect=W / H)
+    mv = _view(moved)
+    prior_w = history.lookup(state, mv.position.reshape(-1, 3), mv.normal.reshape(-1, 3))[1].reshape(H, W)
+    kept = prior_w > 3.8
+    assert kept.mean() > 0.8
+    after, at_rest = (history.update(state, mv, moved, _sample(moved), K, spp=4, s=s, moved=m) for m in (True, False))
+    own = at_rest.weight - prior_w  # the new sample's own hits, the same either way
+    assert 0 < s["motion_decay"] < 1
+    np.testing.assert_allclose(after.weight[kept], s["motion_decay"] * prior_w[kept] + own[kept], atol=1e-9)
+    assert (own[kept] < 1).mean() > 0.5  # so the decayed history counts for less where no hit came
+
+
 def test_the_filter_counts_for_more_until_the_jitter_cycle_is_complete():
     s = {**history.settings(), "incomplete_cycle_power": 2, "filter_agreement": 0, "spatial_sigma_px": 0}  # the boost alone
     assert [history.filter_boost(n, 16, s) for n in (0, 1, 4, 8, 15, 16, 17)] == [1.0, 256.0, 16.0, 4.0, (16 / 15) ** 2, 1.0, 1.0]
