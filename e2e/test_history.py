@@ -224,9 +224,10 @@ def test_a_live_resting_view_gets_every_jitter_grid_into_the_history(page, serve
     assert covered > 0.97
 
 
-def test_the_history_is_capped_once_the_camera_moved_not_by_a_jitter_grid(page, server):
+def test_the_history_decays_once_the_camera_moved_not_at_a_jitter_grid(page, server):
     """HistoryPass's own decision (cameraMoved), on sample metadata: a resting view's jittered grids
-    are one view (its history keeps max_weight hits), a moved camera or another size is not."""
+    are one view (its history keeps every hit), a moved camera, another size or FOV is not (its
+    weight decays, history.motion_decay)."""
     open_client(page, server, scene="cornell", width=64, height=48, scale=2)
     camera = Camera.look_at((0, 1, 3.7), (0, 1, 0), fov=40).model_dump()
     shifted = Camera.look_at((0.01, 1, 3.7), (0.01, 1, 0), fov=40).model_dump()
