@@ -6,19 +6,19 @@ arrives, every display pixel looks up the newest sample's texel its point falls 
 that texel's irradiance, weighted by its paths and by how close the texel's centre ray lands to the
 pixel's point (spp · (1 − d / radius)², d in display pixels, 0 from one pixel away), kept where
 depth and normal agree. The history adds it to what it had for the same point (`lookup`: the point
-projected into the camera the history was written at, the nearest texel, kept where depth and
-normal agree), a weighted mean whose weight is capped at `max_weight` hits of the newest sample's
-paths, and multiplied by `motion_decay` once the camera moved. A sample that refines the last one (its view,
-more paths) replaces it instead. The history the frame reads is its hits filtered over each pixel's 3 × 3 neighbours (`spatial`). Every frame
-then mixes that with the joint bilateral estimate (`blend`), which counts for
-`filter_weight` exact hits of the newest sample (nothing where no sample saw the point), more
-while a resting view's jitter cycle is incomplete (`filter_boost`), less where it disagrees with
-the history beyond the history's noise (`agreement`).
+projected into the camera the history was written at, the nearest texel, kept where depth and normal
+agree), a weighted mean whose weight is capped at `max_weight` hits of the newest sample's paths,
+and multiplied by `motion_decay` once the camera moved. A sample that refines the last one (its
+view, more paths) replaces it instead. The history the frame reads is its hits filtered over each
+pixel's 3 × 3 neighbours (`spatial`). Every frame then mixes that with the joint bilateral estimate
+(`blend`), which counts for `filter_weight` exact hits of the newest sample (nothing where no sample
+saw the point), more while a resting view's jitter cycle is incomplete (`filter_boost`), less where
+it disagrees with the history beyond the history's noise (`agreement`).
 
 At rest with jittered samples (the texel grid moved by a k × k Halton sequence of display-pixel
 steps), every pixel gets one exact hit per cycle: after k² samples the image holds full-resolution
-irradiance, shadow edges included. In motion, a point seen by an earlier sample keeps its light
-when the newest cannot see it.
+irradiance, shadow edges included. In motion, a point seen by an earlier sample keeps its light when
+the newest cannot see it.
 
 Images are row 0 at the bottom, as WebGL holds them (srssis.twin.superres's conventions).
 """
