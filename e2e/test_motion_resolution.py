@@ -39,6 +39,21 @@ def loaded_room(page, server):
     return open_with
 
 
+def _settles(page, predicate: str, timeout: float = 15.0) -> bool:
+    """Whether the page's `predicate` holds within `timeout` s: after rest_ms the page draws the
+    view whole, one frame whose time a loaded machine stretches (a fixed 0.6 s wait failed beside
+    a bench, 2 times in 6)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if page.evaluate(predicate):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+WHOLE = "() => window.srssis.stats.renderScale === 1"
+
+
 def _move(page, camera: dict, steps: int) -> list[float]:
     """Turns the camera a little per display frame; the render scale of each frame drawn."""
     scales = []
@@ -66,8 +81,7 @@ def test_a_slow_moving_view_is_drawn_smaller_then_whole_at_rest(page, loaded_roo
     camera = loaded_room(motionfps=60)  # 16.7 ms a frame: beyond SwiftShader for this room
     scales = _move(page, camera, 12)
     assert min(scales) < 1, f"never drawn smaller: {scales}"
-    time.sleep(0.6)  # rest_ms and the frame after it
-    assert page.evaluate("() => window.srssis.stats.renderScale") == 1
+    assert _settles(page, WHOLE)  # rest_ms and the frame after it
     shown = read_pixels(page)
     page.evaluate("() => window.srssis.renderFrame()")  # the same camera, drawn whole on request
     whole = read_pixels(page)
@@ -102,6 +116,5 @@ def test_frames_drawn_smaller_leave_the_history_to_the_next_whole_frame(page, lo
     scales, moved = page.evaluate(MOVING_LOAD, [turning, _room_sample(1)])
     assert max(scales) < 1, f"a frame was drawn whole while moving: {scales}"
     assert moved == before  # the new sample not taken in by the smaller frames
-    time.sleep(0.6)  # rest_ms and the whole frame after it
-    assert page.evaluate("() => window.srssis.stats.renderScale") == 1
+    assert _settles(page, WHOLE)  # rest_ms and the whole frame after it
     assert page.evaluate("() => window.srssis.readHistory().data") != before
