@@ -2,8 +2,6 @@
 slow for the page's frame rate is drawn with fewer pixels, and the view is drawn whole again once
 the camera rests; what the page then shows is the full-resolution image."""
 
-import time
-
 import numpy as np
 import pytest
 
@@ -39,19 +37,10 @@ def loaded_room(page, server):
     return open_with
 
 
-def _settles(page, predicate: str, timeout: float = 15.0) -> bool:
-    """Whether the page's `predicate` holds within `timeout` s: after rest_ms the page draws the
-    view whole, one frame whose time a loaded machine stretches (a fixed 0.6 s wait failed beside
-    a bench, 2 times in 6)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if page.evaluate(predicate):
-            return True
-        time.sleep(0.05)
-    return False
-
-
+# After rest_ms the page draws the view whole: one SwiftShader frame, which a loaded machine
+# stretches (a fixed 0.6 s wait failed beside a bench, 2 times in 6).
 WHOLE = "() => window.srssis.stats.renderScale === 1"
+WHOLE_WITHIN_MS = 15000
 
 
 def _move(page, camera: dict, steps: int) -> list[float]:
@@ -81,7 +70,7 @@ def test_a_slow_moving_view_is_drawn_smaller_then_whole_at_rest(page, loaded_roo
     camera = loaded_room(motionfps=60)  # 16.7 ms a frame: beyond SwiftShader for this room
     scales = _move(page, camera, 12)
     assert min(scales) < 1, f"never drawn smaller: {scales}"
-    assert _settles(page, WHOLE)  # rest_ms and the frame after it
+    page.wait_for_function(WHOLE, timeout=WHOLE_WITHIN_MS)  # rest_ms and the frame after it
     shown = read_pixels(page)
     page.evaluate("() => window.srssis.renderFrame()")  # the same camera, drawn whole on request
     whole = read_pixels(page)
@@ -116,5 +105,5 @@ def test_frames_drawn_smaller_leave_the_history_to_the_next_whole_frame(page, lo
     scales, moved = page.evaluate(MOVING_LOAD, [turning, _room_sample(1)])
     assert max(scales) < 1, f"a frame was drawn whole while moving: {scales}"
     assert moved == before  # the new sample not taken in by the smaller frames
-    assert _settles(page, WHOLE)  # rest_ms and the whole frame after it
+    page.wait_for_function(WHOLE, timeout=WHOLE_WITHIN_MS)  # rest_ms and the whole frame after it
     assert page.evaluate("() => window.srssis.readHistory().data") != before

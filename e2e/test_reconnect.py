@@ -130,9 +130,10 @@ def test_closing_the_tab_ends_its_session_at_once(browser, server):
     page.evaluate("() => window.srssis.connect()")
     _wait(lambda: _frames(page) >= 1, 30, "the first frame")
     # A tab being looked at, its first sample on screen: Chromium 156 runs no pagehide in a tab
-    # closed at the instant its first sample is applied (in each of 15 tries, its software GPU
-    # busy with that first draw); 0.25 s or more later it ran in each of 12. Such a tab is released
-    # by the transport's silence instead (6 s; e2e/test_liveness.py, a killed browser).
+    # closed at the instant its first sample is applied (in each of 15 tries; the software GPU's
+    # first draw with a sample is the suspect, not proven); 0.25 s or more later it ran in each
+    # of 12. Such a tab is released by the transport's silence instead (6 s;
+    # e2e/test_liveness.py, a killed browser).
     drawn = _drawn(page)
     _wait(lambda: _drawn(page) >= drawn + 2, 20, "the first sample's frames drawn")
     assert _session_count(server) == 1
