@@ -40,6 +40,13 @@ export function filterBoost(grids, cycle, power) {
   return grids > 0 && grids < cycle ? (cycle / grids) ** power : 1;
 }
 
+// The display pixels around a texel's centre ray that its hit reaches: radius_px at rest (a jitter
+// cycle lands a centre on every pixel), motion_radius_texels of a texel once the camera moved (the
+// centres land anywhere). Twin: srssis.twin.history.hit_radius.
+export function hitRadius(magnification, moved, settings) {
+  return moved ? Math.max(settings.radius_px, settings.motion_radius_texels * magnification) : settings.radius_px;
+}
+
 export class HistoryPass {
   static shaders = ['superres.vert.glsl', 'history_update.frag.glsl', ...HistoryFilterPass.shaders];
 
@@ -175,6 +182,7 @@ export class HistoryPass {
     u.magnification.value = magnification;
     u.sampleSpp.value = frame.meta.spp;
     u.priorDecay.value = this.moved ? this.settings.motion_decay : 1;
+    u.radiusPx.value = hitRadius(magnification, this.moved, this.settings);
     const written = 1 - this.before.index;
     renderer.setRenderTarget(this.targets[written]);
     const clear = [renderer.getClearColor(new THREE.Color()), renderer.getClearAlpha()];

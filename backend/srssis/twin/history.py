@@ -4,10 +4,11 @@ web/shaders/history.glsl, history_update.frag.glsl, and its use in superres.frag
 Beyond the paper: each sample's irradiance is known at its texels' centres only. When a new sample
 arrives, every display pixel looks up the newest sample's texel its point falls in (`direct_hits`):
 that texel's irradiance, weighted by its paths and by how close the texel's centre ray lands to the
-pixel's point (spp · (1 − d / radius)², d in display pixels, 0 from one pixel away), kept where
-depth and normal agree. The history adds it to what it had for the same point (`lookup`: the point
-projected into the camera the history was written at, the nearest texel, kept where depth and normal
-agree), a weighted mean whose weight is capped at `max_weight` hits of the newest sample's paths,
+pixel's point (spp · (1 − d / radius)², d in display pixels, 0 from 0.75 pixels away at rest,
+from half a texel away once the camera moved: `hit_radius`), kept where depth and normal agree.
+The history adds it to what it had for the same point (`lookup`: the point projected into the
+camera the history was written at, the nearest texel, kept where depth and normal agree), a
+weighted mean whose weight is capped at `max_weight` hits of the newest sample's paths,
 and multiplied by `motion_decay` once the camera moved. A sample that refines the last one (its
 view, more paths) replaces it instead. The history the frame reads is its hits filtered over each
 pixel's 3 × 3 neighbours (`spatial`). Every frame then mixes that with the joint bilateral estimate
@@ -81,17 +82,26 @@ def lookup(history: HistoryFrame | None, position: np.ndarray, normal: np.ndarra
     return np.where(ok[:, None], history.irradiance[ty, tx], 0.0), np.where(ok, history.weight[ty, tx], 0.0)
 
 
+def hit_radius(magnification: float, moved: bool, s: dict | None = None) -> float:
+    """The display pixels around a texel's centre ray that its hit reaches: `radius_px` at rest, where
+    a jitter cycle lands a texel centre on every pixel; once the camera moved, where the centres land
+    anywhere, `motion_radius_texels` of a texel (not less than `radius_px`)."""
+    s = s or settings()
+    return max(s["radius_px"], s["motion_radius_texels"] * magnification) if moved else s["radius_px"]
+
+
 def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, magnification: float, spp: float,
-                s: dict | None = None):
+                s: dict | None = None, radius: float | None = None):
     """The newest sample's texel under each point: (irradiance (N, 3), weight (N,)), the weight
     spp · (1 − d / radius)² (0 beyond) of the point's distance d from the texel's centre, in display
-    pixels (texels × magnification), 0 off the sample or where depth or normal disagree."""
+    pixels (texels × magnification), 0 off the sample or where depth or normal disagree. `radius`:
+    `radius_px` unless given (hit_radius)."""
     s = s or settings()
     u, t, (tx, ty), d_p, inside = _texels_under(sample.camera, sample.size, position)
     texel = sample.gbuffer[ty, tx]
     ok = inside & _agrees(texel[:, 3], texel[:, :3], d_p, normal, s)
     d = np.linalg.norm((u - (t + 0.5)) * magnification, axis=1)
-    weight = spp * (1.0 - np.minimum(d / s["radius_px"], 1.0)) ** 2
+    weight = spp * (1.0 - np.minimum(d / (radius or s["radius_px"]), 1.0)) ** 2
     return np.where(ok[:, None], sample.irradiance[ty, tx], 0.0), np.where(ok, weight, 0.0)
 
 
@@ -101,7 +111,8 @@ def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, samp
     `camera` over the display pixels `view` covers (its pixel-centre points and normals). A sample
     that refines the one taken in last (its view, more paths) is taken in over the history from
     before that one (HistoryPass.update), so it replaces it. `moved`: the sample's view (its jitter
-    aside) is not the last one's, and the history's weight decays by `motion_decay`."""
+    aside) is not the last one's: the history's weight decays by `motion_decay`, and the new hits
+    reach `hit_radius`."""
     s = s or settings()
     h, w = view.covered.shape
     mask = view.covered.ravel()
@@ -109,7 +120,7 @@ def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, samp
     nrm = view.normal.reshape(-1, 3)[mask].astype(np.float64)
     prior, prior_w = lookup(history, pos, nrm, s)
     prior_w = np.minimum(prior_w, s["max_weight"] * spp) * (s["motion_decay"] if moved else 1.0)
-    hit, hit_w = direct_hits(sample, pos, nrm, magnification, spp, s)
+    hit, hit_w = direct_hits(sample, pos, nrm, magnification, spp, s, hit_radius(magnification, moved, s))
     total = prior_w + hit_w
     mean = (prior * prior_w[:, None] + hit * hit_w[:, None]) / np.maximum(total, 1e-12)[:, None]
     depth = into_sample(camera, (w, h), pos)[1]

@@ -89,11 +89,33 @@ def test_once_the_camera_moved_the_historys_weight_decays_and_a_jitter_grid_keep
     prior_w = history.lookup(state, mv.position.reshape(-1, 3), mv.normal.reshape(-1, 3))[1].reshape(H, W)
     kept = prior_w > 3.8
     assert kept.mean() > 0.8
-    after, at_rest = (history.update(state, mv, moved, _sample(moved), K, spp=4, s=s, moved=m) for m in (True, False))
-    own = at_rest.weight - prior_w  # the new sample's own hits, the same either way
+    after, undecayed = (history.update(state, mv, moved, _sample(moved), K, spp=4, s=q, moved=True) for q in (s, {**s, "motion_decay": 1.0}))
+    own = undecayed.weight - prior_w  # the new sample's own hits, the same either way
     assert 0 < s["motion_decay"] < 1
     np.testing.assert_allclose(after.weight[kept], s["motion_decay"] * prior_w[kept] + own[kept], atol=1e-9)
-    assert (own[kept] < 1).mean() > 0.5  # so the decayed history counts for less where no hit came
+    assert (own[kept] < s["motion_decay"] * prior_w[kept]).mean() > 0.5  # the decayed history still outweighs most new hits
+
+
+def test_once_the_camera_moved_a_hit_reaches_further():
+    """At rest a texel's hit reaches radius_px (0.75 px) around its centre ray; once the camera
+    moved, its samples unjittered, motion_radius_texels of a texel (4 px at x4): weight
+    spp (1 - d / r)^2 either way."""
+    camera = Camera.look_at((0.0, 0.0, 2.0), (0.0, 0.0, 0.0), fov=50, aspect=W / H)
+    view, sample, s = _view(camera), _sample(camera), history.settings()
+    pos, nrm = view.position.reshape(-1, 3), view.normal.reshape(-1, 3)
+    assert history.hit_radius(K, False, s) == s["radius_px"]
+    assert history.hit_radius(K, True, s) == s["motion_radius_texels"] * K > 2 * s["radius_px"]
+    assert history.hit_radius(0.5, True, s) == s["radius_px"]  # never less than at rest
+    u = history.into_sample(camera, sample.size, pos)[0]
+    d = np.linalg.norm((u - (np.floor(u) + 0.5)) * K, axis=1)  # display pixels to the texel's centre ray
+    for moved in (False, True):
+        r = history.hit_radius(K, moved, s)
+        _, w = history.direct_hits(sample, pos, nrm, K, 4.0, s, r)
+        np.testing.assert_allclose(w, 4.0 * np.clip(1 - d / r, 0, None) ** 2, atol=1e-9)
+        state = history.update(None, view, camera, sample, K, spp=4, s=s, moved=moved)
+        np.testing.assert_allclose(state.weight.ravel(), w, atol=1e-9)
+    rest, motion = ((history.update(None, view, camera, sample, K, spp=4, s=s, moved=m).weight > 0).mean() for m in (False, True))
+    assert rest < 0.3 and motion > 0.7  # of a x4 texel's 4 x 4 pixels, the 4 nearest its centre at rest, (nearly) all in motion
 
 
 def test_the_filter_counts_for_more_until_the_jitter_cycle_is_complete():
