@@ -5,11 +5,11 @@ Beyond the paper: each sample's irradiance is known at its texels' centres only.
 arrives, every display pixel looks up the newest sample's texel its point falls in (`direct_hits`):
 that texel's irradiance, weighted by its paths and by how close the texel's centre ray lands to the
 pixel's point (spp · (1 − d / radius)², d in display pixels, 0 from 0.75 pixels away at rest,
-from half a texel away once the camera moved: `hit_radius`), kept where depth and normal agree.
-The history adds it to what it had for the same point (`lookup`: the point projected into the
-camera the history was written at, the nearest texel, kept where depth and normal agree), a
-weighted mean whose weight is capped at `max_weight` hits of the newest sample's paths,
-and multiplied by `motion_decay` once the camera moved. A sample that refines the last one (its
+from `motion_radius_texels` of a texel once the camera moved: `hit_radius`), kept where depth and
+normal agree. The history adds it to what it had for the same point (`lookup`: the point projected
+into the camera the history was written at, the nearest texel, kept where depth and normal agree),
+a weighted mean whose weight is capped at `max_weight` hits of the newest sample's paths, and
+multiplied by `motion_decay` once the camera moved. A sample that refines the last one (its
 view, more paths) replaces it instead. The history the frame reads is its hits filtered over each
 pixel's 3 × 3 neighbours (`spatial`). Every frame then mixes that with the joint bilateral estimate
 (`blend`), which counts for `filter_weight` exact hits of the newest sample (nothing where no sample
