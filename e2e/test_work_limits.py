@@ -19,7 +19,12 @@ from srssis.bench.soak import open_page
 from srssis.camera import Camera
 
 CAMERA = Camera.look_at((0, 1, 3.7), (0, 1, 0), fov=40).model_dump()  # cornell's view
-MAX_STALL_S = 5.0  # the longest a live session may go without a frame beside stills
+# The longest a live session may go without a frame beside stills. A pass holds its frames for a time
+# in proportion to its paths: passes of STILL_PASS_COST (2¹⁹) held them 1.5-2.0 s alone, 4.0 s and
+# 6.3 s late in two full clean-clone runs (the second failed a bound of 5 s; the same test alone
+# then: 2.0 s); passes of 2²¹, four times the paths, held them 5.8 s alone, so for 16-25 s under a
+# full run's load, where CI runs this.
+MAX_STALL_S = 8.0
 
 
 def _still(url, width, height, spp, timeout=600):
@@ -126,9 +131,7 @@ def test_five_stills_beside_a_live_session_leave_it_half_its_frame_rate(browser,
     assert busy >= 1  # the window was beside them
     assert results[0][0] == 200
     assert before > 0.5 and during >= 0.5 * before
-    # no pass of theirs holds its frames for long: passes of PASS_COST paths (2²¹) did for 5.8 s here
-    # (run alone), passes of STILL_PASS_COST (2¹⁹) for 1.5-1.6 s alone and 4.0 s in a full run
-    assert stall <= MAX_STALL_S
+    assert stall <= MAX_STALL_S  # no pass of theirs holds its frames for long
 
 
 def _gone_or_zombie(pid: int) -> bool:
