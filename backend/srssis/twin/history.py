@@ -91,17 +91,17 @@ def hit_radius(magnification: float, moved: bool, s: dict | None = None) -> floa
 
 
 def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, magnification: float, spp: float,
-                s: dict | None = None, radius: float | None = None):
+                radius: float, s: dict | None = None):
     """The newest sample's texel under each point: (irradiance (N, 3), weight (N,)), the weight
-    spp · (1 − d / radius)² (0 beyond) of the point's distance d from the texel's centre, in display
-    pixels (texels × magnification), 0 off the sample or where depth or normal disagree. `radius`:
-    `radius_px` unless given (hit_radius)."""
+    spp · (1 − d / radius)² (0 beyond; radius: hit_radius) of the point's distance d from the
+    texel's centre, in display pixels (texels × magnification), 0 off the sample or where depth or
+    normal disagree."""
     s = s or settings()
     u, t, (tx, ty), d_p, inside = _texels_under(sample.camera, sample.size, position)
     texel = sample.gbuffer[ty, tx]
     ok = inside & _agrees(texel[:, 3], texel[:, :3], d_p, normal, s)
     d = np.linalg.norm((u - (t + 0.5)) * magnification, axis=1)
-    weight = spp * (1.0 - np.minimum(d / (radius or s["radius_px"]), 1.0)) ** 2
+    weight = spp * (1.0 - np.minimum(d / radius, 1.0)) ** 2
     return np.where(ok[:, None], sample.irradiance[ty, tx], 0.0), np.where(ok, weight, 0.0)
 
 
@@ -120,7 +120,7 @@ def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, samp
     nrm = view.normal.reshape(-1, 3)[mask].astype(np.float64)
     prior, prior_w = lookup(history, pos, nrm, s)
     prior_w = np.minimum(prior_w, s["max_weight"] * spp) * (s["motion_decay"] if moved else 1.0)
-    hit, hit_w = direct_hits(sample, pos, nrm, magnification, spp, s, hit_radius(magnification, moved, s))
+    hit, hit_w = direct_hits(sample, pos, nrm, magnification, spp, hit_radius(magnification, moved, s), s)
     total = prior_w + hit_w
     mean = (prior * prior_w[:, None] + hit * hit_w[:, None]) / np.maximum(total, 1e-12)[:, None]
     depth = into_sample(camera, (w, h), pos)[1]

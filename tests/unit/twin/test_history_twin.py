@@ -108,13 +108,15 @@ def test_once_the_camera_moved_a_hit_reaches_further():
     assert history.hit_radius(0.5, True, s) == s["radius_px"]  # never less than at rest
     u = history.into_sample(camera, sample.size, pos)[0]
     d = np.linalg.norm((u - (np.floor(u) + 0.5)) * K, axis=1)  # display pixels to the texel's centre ray
+    reached = {}
     for moved in (False, True):
         r = history.hit_radius(K, moved, s)
-        _, w = history.direct_hits(sample, pos, nrm, K, 4.0, s, r)
+        _, w = history.direct_hits(sample, pos, nrm, K, 4.0, r, s)
         np.testing.assert_allclose(w, 4.0 * np.clip(1 - d / r, 0, None) ** 2, atol=1e-9)
         state = history.update(None, view, camera, sample, K, spp=4, s=s, moved=moved)
         np.testing.assert_allclose(state.weight.ravel(), w, atol=1e-9)
-    rest, motion = ((history.update(None, view, camera, sample, K, spp=4, s=s, moved=m).weight > 0).mean() for m in (False, True))
+        reached[moved] = (state.weight > 0).mean()
+    rest, motion = reached[False], reached[True]
     assert rest < 0.3 and motion > 0.7  # of a x4 texel's 4 x 4 pixels, the 4 nearest its centre at rest, (nearly) all in motion
 
 
