@@ -39,6 +39,14 @@ facts in shared/FACTS.md hold for aiortc 1.16–1.17).
   connection. That method is wrapped on the session's transport: such text reaches the channel as
   bytes (which the session answers with an `error`), and any other failure in it drops that one
   message, logged, instead of the connection.
+- `quiet_sends_after_stop`: a peer that vanished leaves SCTP chunks to retransmit, and aiortc's
+  retransmission timer starts `RTCSctpTransport._transmit` as a task nobody awaits. When the
+  session then closes, `RTCPeerConnection.close()` stops the association and then the DTLS
+  transport; that task, still sending, meets the shut-down TLS object (`SSL.Error: protocol is
+  shutdown`) or the closed transport (`ConnectionError`), and asyncio logs "Task exception was
+  never retrieved" with a traceback (aiortc issue #1040). `_transmit` is wrapped on the session's
+  transport: once the association is closed, such a failure ends the send quietly; before, it
+  propagates as it did.
 """
 
 from __future__ import annotations
@@ -206,4 +214,26 @@ def tolerate_bad_text(sctp) -> bool:
             log.warning("data-channel message dropped (stream %d, ppid %d): %s: %s", stream_id, pp_id, type(exc).__name__, str(exc)[:200])
 
     sctp._data_channel_receive = receive
+    return True
+
+
+def quiet_sends_after_stop(sctp) -> bool:
+    """A send of `sctp` that fails because the association was closed under it ends quietly (see
+    the module's notes). False, with a warning, where this aiortc has no such method."""
+    from OpenSSL import SSL
+
+    original = getattr(sctp, "_transmit", None)
+    if original is None or not hasattr(sctp, "_association_state"):
+        log.warning("this aiortc has no RTCSctpTransport._transmit: a closed session may log aiortc's failed sends")
+        return False
+
+    async def transmit() -> None:
+        try:
+            await original()
+        except (ConnectionError, SSL.Error) as exc:
+            if sctp._association_state != type(sctp).State.CLOSED:
+                raise
+            log.debug("a send after the association closed: %s: %s", type(exc).__name__, exc)
+
+    sctp._transmit = transmit
     return True

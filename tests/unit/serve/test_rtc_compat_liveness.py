@@ -1,7 +1,7 @@
 """The liveness and data-channel hooks of srssis.serve.rtc_compat against the installed aiortc and
 aioice, no browser: the transport counter moves while a real peer is there and stops when it goes
 without a word; text that is not UTF-8, a malformed channel-open and a failing listener each cost
-one message, not the connection."""
+one message, not the connection; a send that outlives the association ends quietly."""
 
 import asyncio
 import logging
@@ -9,9 +9,10 @@ import logging
 import aioice.ice
 import pytest
 from aiortc import RTCPeerConnection
-from aiortc.rtcsctptransport import WEBRTC_DCEP, WEBRTC_STRING
+from aiortc.rtcsctptransport import WEBRTC_DCEP, WEBRTC_STRING, DataChunk
+from OpenSSL import SSL
 
-from srssis.serve.rtc_compat import tolerate_bad_text, transport_activity, use_ice_hosts, whole_dtls_records
+from srssis.serve.rtc_compat import quiet_sends_after_stop, tolerate_bad_text, transport_activity, use_ice_hosts, whole_dtls_records
 
 
 @pytest.fixture
@@ -105,3 +106,47 @@ def test_without_the_private_method_bad_text_is_refused_loudly(caplog):
 
     assert tolerate_bad_text(OtherTransport()) is False
     assert "not UTF-8" in caplog.text
+
+
+def _queued_chunk() -> DataChunk:
+    chunk = DataChunk()
+    chunk.user_data = b"pose" * 25
+    chunk._book_size, chunk._sent_count, chunk._retransmit, chunk._abandoned, chunk._in_flight = len(chunk.user_data), 0, False, False, False
+    return chunk
+
+
+def test_a_send_that_outlives_the_association_ends_quietly_and_one_before_fails_as_it_did():
+    """What a vanished peer's retransmission task meets when the session closes (aiortc #1040)."""
+    async def shut_down(_chunk):
+        raise SSL.Error([("SSL routines", "", "protocol is shutdown")])
+
+    async def scenario():
+        pc = RTCPeerConnection()
+        pc.createDataChannel("control")
+        sctp = pc.sctp
+        sctp._send_chunk = shut_down
+        sctp._association_state = sctp.State.CLOSED
+        sctp._outbound_queue.append(_queued_chunk())
+        with pytest.raises(SSL.Error):  # aiortc's own: a task nobody awaits, logged with its traceback
+            await type(sctp)._transmit(sctp)
+        assert quiet_sends_after_stop(sctp)
+        sctp._outbound_queue.append(_queued_chunk())
+        task = asyncio.ensure_future(sctp._transmit())  # as aiortc's retransmission timer starts it
+        await asyncio.wait([task])
+        assert task.exception() is None
+        sctp._association_state = sctp.State.ESTABLISHED
+        sctp._outbound_queue.append(_queued_chunk())
+        with pytest.raises(SSL.Error):  # while the association is up, a failure is still one
+            await sctp._transmit()
+        sctp._association_state = sctp.State.CLOSED
+        await pc.close()
+
+    asyncio.run(scenario())
+
+
+def test_without_the_private_send_a_warning_says_so(caplog):
+    class OtherTransport:
+        pass
+
+    assert quiet_sends_after_stop(OtherTransport()) is False
+    assert "_transmit" in caplog.text

@@ -12,7 +12,8 @@ from typing import Callable
 from aiortc import MediaStreamTrack, RTCPeerConnection, RTCRtpSender, RTCSessionDescription
 
 from srssis.serve import protocol
-from srssis.serve.rtc_compat import on_keyframe_request, tolerate_bad_text, transport_activity, whole_dtls_records
+from srssis.serve.rtc_compat import (on_keyframe_request, quiet_sends_after_stop, tolerate_bad_text, transport_activity,
+                                     whole_dtls_records)
 
 whole_dtls_records()  # before any peer connection exists: see rtc_compat
 
@@ -67,6 +68,7 @@ class Peer:
         self.channel.on("open", self.on_open)
         self.channel.on("close", self.on_gone)
         tolerate_bad_text(self.pc.sctp)  # text that is not UTF-8 is answered, not the end of the connection
+        quiet_sends_after_stop(self.pc.sctp)  # a vanished peer's retransmissions end with the session, not in a traceback
         transceiver = self.pc.addTransceiver(self.track, direction="sendonly")
         codecs = [c for c in RTCRtpSender.getCapabilities("video").codecs if c.mimeType == MIME[self.codec]]
         transceiver.setCodecPreferences(codecs)  # before setRemoteDescription, or aiortc ignores it
