@@ -70,7 +70,8 @@ def scene():
 
 def test_history_update_and_blend_match_the_twin(page, server, scene):
     """Two real samples from two cameras, each taken in at its own display camera; then the
-    history's texels and the frame's irradiance against the twin's, from the client's own inputs."""
+    history's texels and the frame's irradiance against the twin's, from the client's own inputs;
+    then a third, another jitter grid of the second's resting view (the incomplete cycle's boost)."""
     start = scene.poses["default"].with_aspect(W / H)
     sampler = Sampler(scene)
     # more paths than the newer: its hits, halved by the move (motion_decay), stand out of the tolerances
@@ -114,18 +115,31 @@ def test_history_update_and_blend_match_the_twin(page, server, scene):
     params = Params.from_dict(page.evaluate("() => window.srssis.setOptions({})"))
     _, irr, c_new = blend_samples(view_b, frame_a, frame_b, SCALE, params, alpha=1.0)
     _, c_old = filter_sample(view_b, frame_a, SCALE, params)
-    boost = twin.filter_boost(1, SCALE * SCALE, s)  # the jittered sample: 1 grid of its view's cycle so far
-    expected = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), newer.spp, s, boost)
+    assert twin.filter_boost(1, SCALE * SCALE, s, moved=True) == 1.0  # a moved view's jitter is no cycle: no boost
+    expected = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), newer.spp, s)
     shader = read_buffer(page, "irradiance")[..., :3]
     rel = np.abs(shader - expected).max(-1) / np.maximum(expected.max(-1), 1e-3)
     assert (rel[covered] < 1e-2).mean() > 0.995, np.percentile(rel[covered], 99.9)
     moved = np.abs(expected - irr).max(-1) / np.maximum(irr.max(-1), 1e-3)
-    unboosted = twin.blend(h2, view_b, irr, (c_new != NONE) | (c_old != NONE), newer.spp, s)
-    apart = np.abs(shader - unboosted).max(-1) / np.maximum(unboosted.max(-1), 1e-3)
-    print(f"history moved the frame > 1 % on {(moved[covered] > 0.01).mean():.3f} of the pixels; "
-          f"the shader is > 2 % from the unboosted twin on {(apart[covered] > 0.02).mean():.3f}")
+    print(f"history moved the frame > 1 % on {(moved[covered] > 0.01).mean():.3f} of the pixels")
     assert (moved[covered] > 0.01).mean() > 0.05  # the history changed the frame where it had hits, a little
-    assert (apart[covered] > 0.02).mean() > 0.05  # and the shader counts the incomplete cycle (without, another frame)
+
+    # a second grid of the resting view: 2 of its cycle's 4 so far, and the filter counts for more
+    resting = sampler.render(start.with_jitter((-0.25, 0.25)), W // SCALE, H // SCALE, spp=16, seed=3)
+    view_c = _draw_at(page, second, sample_message(resting, SCENE))
+    frame_c = _frame(page, "newer")
+    h3 = twin.update(h2, view_c, second, frame_c, SCALE, resting.spp, s)
+    _, irr, c_new = blend_samples(view_c, frame_b, frame_c, SCALE, params, alpha=1.0)
+    _, c_old = filter_sample(view_c, frame_b, SCALE, params)
+    supported = (c_new != NONE) | (c_old != NONE)
+    expected = twin.blend(h3, view_c, irr, supported, resting.spp, s, twin.filter_boost(2, SCALE * SCALE, s))
+    shader = read_buffer(page, "irradiance")[..., :3]
+    rel = np.abs(shader - expected).max(-1) / np.maximum(expected.max(-1), 1e-3)
+    assert (rel[covered] < 1e-2).mean() > 0.995, np.percentile(rel[covered], 99.9)
+    unboosted = twin.blend(h3, view_c, irr, supported, resting.spp, s)
+    apart = np.abs(shader - unboosted).max(-1) / np.maximum(unboosted.max(-1), 1e-3)
+    print(f"the shader is > 2 % from the unboosted twin on {(apart[covered] > 0.02).mean():.3f} of the pixels")
+    assert (apart[covered] > 0.02).mean() > 0.05  # the shader counts the incomplete cycle (without, another frame)
 
 
 def _stripes(position: np.ndarray) -> np.ndarray:
@@ -238,3 +252,18 @@ def test_the_history_decays_once_the_camera_moved_not_at_a_jitter_grid(page, ser
     moved = page.evaluate("""async (cases) => { const { cameraMoved } = await import('/web/passes/HistoryPass.js');
       return cases.map(([m, last]) => cameraMoved(m, last)); }""", cases)
     assert moved == [False, False, False, True, True, True]
+
+
+def test_the_pages_decay_hit_radius_and_boost_are_the_twins(page, server):
+    """HistoryPass's per-sample settings at every magnification, at rest and moved, against the
+    twin's (the shader tests above run at one magnification)."""
+    open_client(page, server, scene="cornell", width=64, height=48, scale=2)
+    s = twin.settings()
+    cases = [(k, moved, grids) for k in (1, 1.5, 2, 3, 4, 6) for moved in (False, True) for grids in (0, 1, 3)]
+    ours = page.evaluate("""async ([cases, s]) => { const h = await import('/web/passes/HistoryPass.js');
+      return cases.map(([k, moved, grids]) => [h.priorDecay(k, moved, s), h.hitRadius(k, moved, s),
+        h.filterBoost(grids, Math.max(1, Math.round(k)) ** 2, s.incomplete_cycle_power, moved)]); }""", [cases, s])
+    expected = [[twin.prior_decay(k, moved, s), twin.hit_radius(k, moved, s),
+                 twin.filter_boost(grids, jitter.cells(k) ** 2, s, moved)] for k, moved, grids in cases]
+    np.testing.assert_allclose(ours, expected, rtol=1e-12)
+    assert len({round(d, 6) for d, _, _ in expected}) > 2  # the decay does depend on the magnification

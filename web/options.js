@@ -33,7 +33,7 @@ function spec(constants, protocol, defaultScene) {
     denoise: ['denoise', 'choice', constants.denoise.session_default, constants.denoise.methods],
     accumulate: ['accumulate', 'flag', true],
     predict: ['predict', 'choice', 'linear', up.predict.enum], // samples where the camera will be (srssis.predict); 'off': at the pose
-    jitter: ['jitter', 'flag', true], // a resting view refined in jittered sample grids (srssis.render.jitter), kept by the history
+    jitter: ['jitter', 'flag', true], // a resting view refined in jittered sample grids, each new view jittered (srssis.render.jitter), kept by the history
     // frames per second to hold while the camera moves, by drawing fewer pixels (motion-resolution.js); 0: off
     motionfps: ['motionFps', 'number', constants.motion_resolution.fps, [0, 60]],
     ui: ['ui', 'flag', true],

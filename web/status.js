@@ -3,6 +3,8 @@
 // notice that does not block the view (a session replaced, lost or refused, and what the page does
 // next; query parameters it could not take), and an error panel for what stops the page (an
 // unknown scene, with the known ones as links). `history` keeps the states gone through, for tests.
+import { cameraMoved } from './passes/HistoryPass.js';
+
 const HISTORY_KEPT = 64;
 
 const el = (tag, attrs = {}, text = '') => Object.assign(document.createElement(tag), attrs, text ? { textContent: text } : {});
@@ -46,9 +48,11 @@ export class StatusLine {
     if (this.state === 'connecting' || this.state === 'waiting') this.set('first-frame', `first frame: ${meta.spp} spp, ${size}${busy}`);
     else if (converged) this.set('converged', `converged: ${meta.spp} spp${behind}, ${size}`); // a move renders again
     else {
-      const grid = meta.camera?.jitter ? ', a jittered grid' : ''; // at rest: the cycle of grids (srssis.render.jitter)
+      // at rest: the cycle of grids (srssis.render.jitter); a moving view's samples are jittered too, and are none
+      const grid = meta.camera?.jitter && this.lastFrame && !cameraMoved(meta, this.lastFrame) ? ', a jittered grid' : '';
       this.set('refining', `refining: ${meta.spp} / ${target} spp${grid}${behind}, ${size}${busy}`);
     }
+    this.lastFrame = meta;
   }
 
   // A step of the live session (sources/session-controller.js's events), in words: what happens

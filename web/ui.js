@@ -49,7 +49,7 @@ export function createUi(app) {
   live.add(o, 'denoise', app.constants.denoise.methods).name('denoise (server)').onChange(set('denoise'));
   live.add(o, 'accumulate').name('accumulate (server)').onChange(set('accumulate'));
   live.add(o, 'predict', app.protocol.up.options.properties.predict.enum).name('predict the pose (server)').onChange(set('predict'));
-  live.add(o, 'jitter').name('jitter at rest (server)').onChange(set('jitter'));
+  live.add(o, 'jitter').name('jittered samples (server)').onChange(set('jitter'));
   live.add({ connect: () => app.connect().catch(() => {}) }, 'connect').name('reconnect');
   live.add({ disconnect: () => app.disconnect() }, 'disconnect');
   const filter = gui.addFolder('filter (paper defaults)');

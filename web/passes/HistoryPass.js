@@ -34,10 +34,11 @@ export function cameraMoved(meta, last) {
 }
 
 // How much more the filter's estimate counts while a resting view's jitter cycle of `cycle` grids
-// has `grids` of them taken in (shared/constants.json history.incomplete_cycle_power). Twin:
-// srssis.twin.history.filter_boost.
-export function filterBoost(grids, cycle, power) {
-  return grids > 0 && grids < cycle ? (cycle / grids) ** power : 1;
+// has `grids` of them taken in (shared/constants.json history.incomplete_cycle_power); 1 once the
+// camera moved: a moving view's jittered sample is no cycle's, and its hits reach the whole texel.
+// Twin: srssis.twin.history.filter_boost.
+export function filterBoost(grids, cycle, power, moved = false) {
+  return !moved && grids > 0 && grids < cycle ? (cycle / grids) ** power : 1;
 }
 
 // The display pixels around a texel's centre ray that its hit reaches: radius_px at rest (a jitter
@@ -45,6 +46,15 @@ export function filterBoost(grids, cycle, power) {
 // centres land anywhere). Twin: srssis.twin.history.hit_radius.
 export function hitRadius(magnification, moved, settings) {
   return moved ? Math.max(settings.radius_px, settings.motion_radius_texels * magnification) : settings.radius_px;
+}
+
+// What the history's weight is multiplied by before a sample's hits are added: 1 at rest; once
+// the camera moved, motion_decay^((2 / k)^motion_decay_power) at magnification k (k >= 2): a
+// pixel's own hit comes once in a jitter cycle of k^2 samples, so a x4 history holds its hits
+// longer. Twin: srssis.twin.history.prior_decay.
+export function priorDecay(magnification, moved, settings) {
+  if (!moved) return 1;
+  return settings.motion_decay ** ((2 / Math.max(magnification, 2)) ** settings.motion_decay_power);
 }
 
 export class HistoryPass {
@@ -151,7 +161,7 @@ export class HistoryPass {
     }
     if (jitter && (jitter[0] || jitter[1])) this.grids.add(jitter.join(','));
     const cells = Math.max(1, Math.round(magnification));
-    const boost = filterBoost(this.grids.size, cells * cells, this.settings.incomplete_cycle_power);
+    const boost = filterBoost(this.grids.size, cells * cells, this.settings.incomplete_cycle_power, this.moved);
     this.uniforms.historyFilterWeight.value = this.settings.filter_weight * boost;
   }
 
@@ -181,7 +191,7 @@ export class HistoryPass {
     u.sampleView.value.copy(frame.camera.matrixWorldInverse);
     u.magnification.value = magnification;
     u.sampleSpp.value = frame.meta.spp;
-    u.priorDecay.value = this.moved ? this.settings.motion_decay : 1;
+    u.priorDecay.value = priorDecay(magnification, this.moved, this.settings);
     u.radiusPx.value = hitRadius(magnification, this.moved, this.settings);
     const written = 1 - this.before.index;
     renderer.setRenderTarget(this.targets[written]);

@@ -16,8 +16,8 @@ Methods, at each magnification:
   live session does) and denoised;
 - srssis predicted: as denoised + accumulated, each sample rendered at the pose predicted for
   the middle of its use (srssis.predict: the last two display frames' poses extrapolated by the
-  time from that pose to its arrival plus one sample interval), as a live session with
-  `predict` does;
+  time from that pose to its arrival plus one sample interval), and jittered by the next offset of
+  the magnification's jitter cycle, as a live session with `predict` and `jitter` does;
 - srssis predicted + history: the predicted stream with the client's display-resolution history
   (web/passes/HistoryPass.js) on, replayed in order: each sample taken in at the pose of the first
   display frame drawn after it arrived, as the live page does (the other srssis rows have it off:
@@ -46,7 +46,7 @@ from srssis.bench.rows import MotionRow
 from srssis.bench.video import transmit, transmit_irradiance
 from srssis.camera import Camera
 from srssis.predict import PosePredictor
-from srssis.render import denoise
+from srssis.render import denoise, jitter
 from srssis.render.accumulate import History
 from srssis.render.jobs import SampleJob
 from srssis.render.sampler import Sample, Sampler
@@ -202,7 +202,9 @@ def srssis_streams(sampler: Sampler, view: View, poses: list[Camera], scale: flo
     w, h = _size(view.width, view.height, scale)
     streams = {}
     methods = [(m, d, a, poses) for m, (d, a) in SRSSIS_METHODS.items()]
-    methods += [(PREDICTED, *SRSSIS_METHODS[ACCUMULATED], predicted)] if predicted else []
+    if predicted:  # jittered as a live session jitters each new view (Scheduler._fresh_view_jitter)
+        jittered = [p.with_jitter(jitter.offset(k, scale)) for k, p in enumerate(predicted)]
+        methods.append((PREDICTED, *SRSSIS_METHODS[ACCUMULATED], jittered))
     for method, denoiser, accumulate, along in methods:
         samples: list[Sample] = []
         for k, pose in enumerate(along):

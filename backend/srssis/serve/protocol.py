@@ -40,7 +40,7 @@ class OptionsMessage(_Message):
     denoise: Literal[tuple(denoising.methods())] | None = None  # shared/constants.json denoise.methods
     accumulate: StrictBool | None = None  # false: the session's history is dropped
     predict: Literal["off", "linear"] | None = None  # linear: samples where the camera will be (srssis.predict)
-    jitter: StrictBool | None = None  # true: a resting view is refined in jittered sample grids
+    jitter: StrictBool | None = None  # true: a resting view is refined in jittered sample grids, and each new view is jittered
 
 
 class PingMessage(_Message):

@@ -9,7 +9,7 @@ from `motion_radius_texels` of a texel once the camera moved: `hit_radius`), kep
 normal agree. The history adds it to what it had for the same point (`lookup`: the point projected
 into the camera the history was written at, the nearest texel, kept where depth and normal agree),
 a weighted mean whose weight is capped at `max_weight` hits of the newest sample's paths, and
-multiplied by `motion_decay` once the camera moved. A sample that refines the last one (its
+multiplied by `prior_decay` (from `motion_decay`) once the camera moved. A sample that refines the last one (its
 view, more paths) replaces it instead. The history the frame reads is its hits filtered over each
 pixel's 3 × 3 neighbours (`spatial`). Every frame then mixes that with the joint bilateral estimate
 (`blend`), which counts for `filter_weight` exact hits of the newest sample (nothing where no sample
@@ -105,13 +105,24 @@ def direct_hits(sample: SampleFrame, position: np.ndarray, normal: np.ndarray, m
     return np.where(ok[:, None], sample.irradiance[ty, tx], 0.0), np.where(ok, weight, 0.0)
 
 
+def prior_decay(magnification: float, moved: bool, s: dict | None = None) -> float:
+    """What the history's weight is multiplied by before a sample's hits are added: 1 at rest;
+    once the camera moved, motion_decay^((2 / k)^motion_decay_power) at magnification k (k ≥ 2):
+    motion_decay at ×2, and nearer 1 at ×4, where a pixel's own hit (its texel's jitter landing on
+    it) comes once in a cycle of k² samples. HistoryPass.priorDecay."""
+    s = s or settings()
+    if not moved:
+        return 1.0
+    return s["motion_decay"] ** ((2.0 / max(magnification, 2.0)) ** s["motion_decay_power"])
+
+
 def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, sample: SampleFrame, magnification: float,
            spp: float, s: dict | None = None, moved: bool = False) -> HistoryFrame:
     """The history after `sample` (of `spp` paths per texel) came, written at the display camera
     `camera` over the display pixels `view` covers (its pixel-centre points and normals). A sample
     that refines the one taken in last (its view, more paths) is taken in over the history from
     before that one (HistoryPass.update), so it replaces it. `moved`: the sample's view (its jitter
-    aside) is not the last one's: the history's weight decays by `motion_decay`, and the new hits
+    aside) is not the last one's: the history's weight decays (`prior_decay`), and the new hits
     reach `hit_radius`."""
     s = s or settings()
     h, w = view.covered.shape
@@ -119,7 +130,7 @@ def update(history: HistoryFrame | None, view: ViewBuffers, camera: Camera, samp
     pos = view.position.reshape(-1, 3)[mask].astype(np.float64)
     nrm = view.normal.reshape(-1, 3)[mask].astype(np.float64)
     prior, prior_w = lookup(history, pos, nrm, s)
-    prior_w = np.minimum(prior_w, s["max_weight"] * spp) * (s["motion_decay"] if moved else 1.0)
+    prior_w = np.minimum(prior_w, s["max_weight"] * spp) * prior_decay(magnification, moved, s)
     hit, hit_w = direct_hits(sample, pos, nrm, magnification, spp, hit_radius(magnification, moved, s), s)
     total = prior_w + hit_w
     mean = (prior * prior_w[:, None] + hit * hit_w[:, None]) / np.maximum(total, 1e-12)[:, None]
@@ -176,12 +187,13 @@ def spatial(history: HistoryFrame | None, s: dict | None = None) -> HistoryFrame
                         np.where(valid, total, history.weight))
 
 
-def filter_boost(grids: int, cycle: int, s: dict | None = None) -> float:
+def filter_boost(grids: int, cycle: int, s: dict | None = None, moved: bool = False) -> float:
     """How much more the filter's estimate counts while a resting view's jitter cycle of `cycle`
-    grids has `grids` of them taken in: (cycle / grids)^power until it is complete, 1 after it
-    and for unjittered samples (grids 0). HistoryPass.filterBoost."""
+    grids has `grids` of them taken in: (cycle / grids)^power until it is complete, 1 after it,
+    for unjittered samples (grids 0) and once the camera moved (a moving view's jittered sample is
+    no cycle's, and its hits reach the whole texel: hit_radius). HistoryPass.filterBoost."""
     s = s or settings()
-    return (cycle / grids) ** s["incomplete_cycle_power"] if 0 < grids < cycle else 1.0
+    return (cycle / grids) ** s["incomplete_cycle_power"] if 0 < grids < cycle and not moved else 1.0
 
 
 def agreement(hist: np.ndarray, hist_w: np.ndarray, filtered: np.ndarray, s: dict) -> np.ndarray:

@@ -85,9 +85,10 @@ def test_a_converged_view_sends_its_last_frame_again_when_a_keyframe_is_due():
 
 @pytest.mark.parametrize("scale", [2, 3])
 def test_a_resting_view_is_refined_in_a_cycle_of_jittered_grids(scale):
-    """Jittered samples at rest: after the first (unjittered) sample, every refinement renders the
-    grid with the fewest paths, in the cycle's order, each refining its own grid's last sample,
-    until every grid of the k × k cycle has max_spp; then quiet (a keyframe: the last one again)."""
+    """Jittered samples at rest: after the view's first sample (jittered as every new view is, and
+    no grid's), every refinement renders the grid with the fewest paths, in the cycle's order,
+    each refining its own grid's last sample, until every grid of the k × k cycle has max_spp;
+    then quiet (a keyframe: the last one again)."""
     scheduler = Scheduler(_options(target_rate=4, max_spp=16, scale=scale, jitter=True))
     pixels = (W // scale) * (H // scale)
     scheduler.receive(_pose(0))
@@ -97,16 +98,37 @@ def test_a_resting_view_is_refined_in_a_cycle_of_jittered_grids(scale):
         steps.append(step)
         _render(scheduler, step, ms_per_path=250.0 / (8 * pixels))
     cycle = jitter.sequence(scale)
-    # 8 spp each: the first sample, every other grid once, then every grid again (to 16), in the cycle's order
-    assert [tuple(s.camera.jitter) for s in steps] == [(0.0, 0.0)] + [g for g in cycle if g != (0.0, 0.0)] + list(cycle)
-    grids = {tuple(s.camera.jitter) for s in steps}
-    assert set(cycle) <= grids and all(scheduler.grids[g].spp == 16 for g in cycle)
+    # 8 spp each: the first sample, every grid once, then every grid again (to 16), in the cycle's order
+    assert [tuple(s.camera.jitter) for s in steps] == [cycle[0]] + list(cycle) + list(cycle)
+    assert [s.grid for s in steps] == [False] + [True] * (2 * len(cycle))
+    assert set(scheduler.grids) == set(cycle) and all(scheduler.grids[g].spp == 16 for g in cycle)
+    assert steps[1].previous is None  # the first sample's paths are no grid's: its grid starts afresh
     assert all(s.previous is None or tuple(s.previous.camera.jitter) == tuple(s.camera.jitter) for s in steps)  # each refines its own
     assert scheduler.converged(scheduler.sample) and scheduler.next() is None
     assert isinstance(scheduler.next(keyframe_due=True), Resend)
-    scheduler.receive(_pose(1, x=0.5))  # a new pose: one fresh, unjittered sample
+    scheduler.receive(_pose(1, x=0.5))  # a new pose: one fresh sample, jittered by the cycle's next offset
     step = scheduler.next()
-    assert step.previous is None and not step.camera.jittered and scheduler.grids == {}
+    assert step.previous is None and not step.grid and scheduler.grids == {}
+    assert tuple(step.camera.jitter) == jitter.offset(1, scale)
+
+
+def test_a_moving_camera_s_samples_step_through_the_jitter_cycle():
+    """As TAA jitters every frame: each new view has the cycle's next offset, its paths over the
+    whole texel (no grid), so that the display history's hits land on every pixel of a texel in turn."""
+    scheduler = Scheduler(_options(target_rate=4, max_spp=64, scale=4, jitter=True, predict="off"))
+    seen = []
+    for seq in range(20):
+        scheduler.receive(_pose(seq, x=0.1 * seq))
+        step = scheduler.next()
+        assert step.previous is None and not step.grid
+        seen.append(tuple(step.camera.jitter))
+        _render(scheduler, step, ms_per_path=1e-4)
+    cycle = jitter.sequence(4)
+    assert seen == [cycle[k % len(cycle)] for k in range(20)]
+    assert scheduler.grids == {}  # none of them is a resting grid
+    off = Scheduler(_options(target_rate=4, max_spp=64, scale=4, jitter=False, predict="off"))
+    off.receive(_pose(0))
+    assert not off.next().camera.jittered
 
 
 class _Clock:
@@ -202,10 +224,12 @@ def test_jitter_off_and_pixel_mode_refine_one_grid():
 
 
 def test_a_jitter_the_client_sends_is_not_rendered():
-    scheduler = Scheduler(_options(predict="off", jitter=True))
-    pose = _pose(0)
-    scheduler.receive(pose.model_copy(update={"camera": pose.camera.with_jitter((0.5, 0.5))}))
-    assert not scheduler.next().camera.jittered
+    for on in (True, False):
+        scheduler = Scheduler(_options(predict="off", jitter=on))
+        pose = _pose(0)
+        scheduler.receive(pose.model_copy(update={"camera": pose.camera.with_jitter((0.5, 0.5))}))
+        rendered = scheduler.next().camera
+        assert tuple(rendered.jitter) == (jitter.offset(0, SCALE) if on else (0.0, 0.0))  # the server's own grid
 
 
 def test_a_new_pose_starts_afresh_and_older_poses_are_ignored():

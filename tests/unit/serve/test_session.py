@@ -143,7 +143,7 @@ def test_a_resting_view_is_refined_in_jittered_grids_then_goes_quiet(make_sample
         await asyncio.sleep(0.2)
         frames = peer.messages("frame")
         grids = [tuple(m["meta"]["camera"].get("jitter", (0.0, 0.0))) for m in frames]
-        assert grids == [(0.0, 0.0), *jitter.sequence(2)]
+        assert grids == [jitter.offset(0, 2), *jitter.sequence(2)]  # the view's first, jittered as every new view
         assert [m["converged"] for m in frames] == [False] * 4 + [True]
         # a grid's paths spread over the display pixel its texel centres land on; the view's first sample's do not
         assert [job.footprint for job, _ in service.jobs] == [0.0] + [0.5] * 4

@@ -91,9 +91,21 @@ def test_once_the_camera_moved_the_historys_weight_decays_and_a_jitter_grid_keep
     assert kept.mean() > 0.8
     after, undecayed = (history.update(state, mv, moved, _sample(moved), K, spp=4, s=q, moved=True) for q in (s, {**s, "motion_decay": 1.0}))
     own = undecayed.weight - prior_w  # the new sample's own hits, the same either way
-    assert 0 < s["motion_decay"] < 1
-    np.testing.assert_allclose(after.weight[kept], s["motion_decay"] * prior_w[kept] + own[kept], atol=1e-9)
-    assert (own[kept] < s["motion_decay"] * prior_w[kept]).mean() > 0.5  # the decayed history still outweighs most new hits
+    decay = history.prior_decay(K, True, s)
+    assert 0 < decay < 1 and history.prior_decay(K, False, s) == 1.0
+    np.testing.assert_allclose(after.weight[kept], decay * prior_w[kept] + own[kept], atol=1e-9)
+    assert (own[kept] < decay * prior_w[kept]).mean() > 0.5  # the decayed history still outweighs most new hits
+
+
+def test_a_higher_magnification_s_history_decays_more_slowly_in_motion():
+    """A pixel's own hit comes once in a jitter cycle of k² samples: motion_decay at ×2 (and below),
+    motion_decay^((2 / k)^power) above, so that its half-life grows as the cycle with power 2."""
+    s = {**history.settings(), "motion_decay": 0.5, "motion_decay_power": 2}
+    assert [history.prior_decay(k, True, s) for k in (1, 2)] == [0.5, 0.5]
+    np.testing.assert_allclose(history.prior_decay(4, True, s), 0.5 ** 0.25)
+    half_lives = [np.log(0.5) / np.log(history.prior_decay(k, True, s)) for k in (2, 3, 4, 6)]
+    np.testing.assert_allclose(half_lives, [(k / 2) ** 2 for k in (2, 3, 4, 6)])  # samples: a quarter of the cycle's k²
+    assert history.prior_decay(4, True, {**s, "motion_decay_power": 0}) == 0.5  # power 0: one decay at every magnification
 
 
 def test_once_the_camera_moved_a_hit_reaches_further():
@@ -123,6 +135,7 @@ def test_once_the_camera_moved_a_hit_reaches_further():
 def test_the_filter_counts_for_more_until_the_jitter_cycle_is_complete():
     s = {**history.settings(), "incomplete_cycle_power": 2, "filter_agreement": 0, "spatial_sigma_px": 0}  # the boost alone
     assert [history.filter_boost(n, 16, s) for n in (0, 1, 4, 8, 15, 16, 17)] == [1.0, 256.0, 16.0, 4.0, (16 / 15) ** 2, 1.0, 1.0]
+    assert [history.filter_boost(n, 16, s, moved=True) for n in (0, 1, 4, 15)] == [1.0] * 4  # a moving view's jitter is no cycle
     assert jitter.cells(2.5) == 3 and jitter.cells(1.4) == 1  # rounded half up, as the page counts the cycle (Math.round)
     # one pixel with its exact hit (weight = spp) beside the filter's estimate: mostly the filter while 1 of 4 grids has come
     view = ViewBuffers(np.zeros((1, 1, 3)), np.array([[[0.0, 0.0, 1.0]]]), np.zeros((1, 1, 3)), np.zeros((1, 1, 3)), np.ones((1, 1), bool))

@@ -201,9 +201,9 @@ class LiveSession:
         denoise = self.options.denoise if self.options.framer.streams_irradiance else denoising.OFF
         job = SampleJob(scene_path=self.options.scene_path, camera=step.camera, width=step.width, height=step.height,
                         spp=spp, seed=self.video.seq, denoise=denoise,
-                        footprint=jitter.footprint(self.options.scale) if step.camera.jittered else 0.0)
+                        footprint=jitter.footprint(self.options.scale) if step.grid else 0.0)
         # a jittered grid's first sample starts clean: reprojected from another grid, it would be blurred
-        history = self.history if step.previous is None and self._accumulating and not step.camera.jittered else None
+        history = self.history if step.previous is None and self._accumulating and not step.grid else None
         sample = await self.service.sample(job, previous=step.previous, owner=self.id, history=history)
         before = step.previous.render_ms if step.previous is not None else 0.0  # a refined sample's sums every pass
         self.scheduler.measured(sample.render_ms - before + sample.denoise_ms, spp, pixels)

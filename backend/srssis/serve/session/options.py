@@ -36,7 +36,7 @@ class SessionRequest(BaseModel):
     denoise: Denoise = denoising.settings()["session_default"]  # what cleans each sample's irradiance (OIDN or nothing)
     accumulate: bool = True  # each sample starts from the last one's irradiance, reprojected (srssis.render.accumulate)
     predict: Literal["off", "linear"] = "linear"  # each sample where the camera will be when shown (srssis.predict)
-    jitter: bool = True  # a resting view is refined in a cycle of jittered sample grids (srssis.render.jitter)
+    jitter: bool = True  # a resting view is refined in a cycle of jittered sample grids, each new view jittered (srssis.render.jitter)
 
 
 class SessionOptions(SessionRequest):

@@ -25,7 +25,12 @@ render next, at what spp, whether to refine the last sample or start afresh, and
   display history (web/passes/HistoryPass.js) keeps every grid, so the resting image converges to
   full-resolution irradiance. It has converged once every grid of the cycle has `max_spp`: as
   many paths as native pixel streaming at `max_spp`. A grid's first sample is not accumulated
-  onto another grid's (the reprojection would blur what the jitter resolves).
+  onto another grid's (the reprojection would blur what the jitter resolves). Each new view (a
+  moving camera's every sample) is jittered too, by the cycle's offsets in turn, as TAA jitters
+  every frame, with its paths spread over the whole texel and accumulated as an unjittered one
+  was: the history's hits in motion then land on every display pixel of a texel in turn (room,
+  256², ×4, predicted + history: +0.17 dB; docs/bench/history.md). Such a sample is no grid of
+  the resting cycle, which starts afresh once the camera rests.
 - A page that says which frames it applied (`shown` messages) gets, once every grid has
   `max_spp`, each grid's last frame again that it has not shown within `SHOWN_WAIT_S` (or twice
   the longest delay it took lately), one at a time, up to `MAX_RESENDS` times a grid: a video
@@ -75,6 +80,7 @@ class Render:
     spp: int
     previous: object | None = None
     options_version: int = 0  # the scheduler's options_version when it decided this
+    grid: bool = False  # a resting view's jitter grid: its paths near the texel centre, accumulated onto no other grid's
 
 
 @dataclass(frozen=True)
@@ -109,6 +115,7 @@ class Scheduler:
         self.last_render_ms = 0.0
         self.last_spp = 0  # paths per pixel the last render added
         self.options_version = 0  # counts the options messages taken
+        self.fresh_views = 0  # new views rendered: the next one's jitter is the cycle's next offset
 
     # --- what the client says ------------------------------------------------------------------
     def receive(self, message) -> bool:
@@ -205,11 +212,21 @@ class Scheduler:
             previous = self.grids.get(grid)
             done = previous.spp if previous is not None else 0
             return Render(pose, camera.with_jitter(grid), width, height, min(spp, self.options.max_spp - done), previous=previous,
-                          options_version=self.options_version)
+                          options_version=self.options_version, grid=True)
         if same_view:
             return Render(pose, camera, width, height, min(spp, self.options.max_spp - last.spp), previous=last,
                           options_version=self.options_version)
-        return Render(pose, camera, width, height, min(spp, self.options.max_spp), options_version=self.options_version)
+        return Render(pose, self._fresh_view_jitter(camera), width, height, min(spp, self.options.max_spp),
+                      options_version=self.options_version)
+
+    def _fresh_view_jitter(self, camera: Camera) -> Camera:
+        """A new view's camera with the cycle's next offset, as TAA jitters every frame: a moving
+        camera's texel centres then land on every display pixel a texel covers in turn, not where
+        the motion happens to put them, and the display history keeps each landing."""
+        if not self.cycle():
+            return camera
+        self.fresh_views += 1
+        return camera.with_jitter(jitter.offset(self.fresh_views - 1, self.options.scale))
 
     def _waiting(self) -> dict[tuple[float, float], float]:
         """The cycle's grids whose last frame the page has not shown and may get again: when it went."""
@@ -259,7 +276,8 @@ class Scheduler:
         starts afresh."""
         stale = isinstance(step, Render) and step.options_version != self.options_version
         self.sample = None if stale else sample
-        if not stale:
+        fresh_view = isinstance(step, Render) and step.previous is None and not step.grid  # its jitter is no grid's
+        if not stale and not fresh_view:
             grid = tuple(sample.camera.jitter)
             self.grids[grid] = sample
             if seq is not None:
