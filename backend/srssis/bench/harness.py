@@ -5,6 +5,7 @@ found to work here."""
 from __future__ import annotations
 
 import os
+import random
 import shutil
 import signal
 import socket
@@ -30,6 +31,29 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+RAY_WORKER_PORTS = range(10002, 20000)  # Ray's default min_worker_port..max_worker_port
+
+
+def free_port_ray_leaves_alone() -> int:
+    """A free loopback port that a local Ray instance will not take: `srssis serve --workers`
+    starts Ray, which binds its own ports from the ephemeral range (and its workers' from
+    RAY_WORKER_PORTS), before uvicorn binds the server's; a port from free_port() was once taken
+    by one of Ray's gRPC servers in between, and the test's health check read HTTP/2 frames."""
+    try:
+        ephemeral_low = int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        ephemeral_low = 32768
+    candidates = range(RAY_WORKER_PORTS.stop, max(RAY_WORKER_PORTS.stop + 1, ephemeral_low))
+    for port in random.sample(candidates, min(len(candidates), 256)):
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    raise RuntimeError(f"no free port in {candidates.start}-{candidates.stop - 1}")
 
 
 @contextmanager

@@ -17,7 +17,7 @@ import pytest
 
 pytest.importorskip("ray")
 
-from srssis.bench.harness import free_port  # noqa: E402
+from srssis.bench.harness import free_port_ray_leaves_alone  # noqa: E402
 from srssis.camera import Camera  # noqa: E402
 from srssis.render.service import LocalRenderer, RenderService, StillRequest  # noqa: E402
 from srssis.scene import registry  # noqa: E402
@@ -51,7 +51,7 @@ def gone(pid: int, within_s: float) -> bool:
 
 
 def test_serve_with_one_ray_worker_renders_a_still(tmp_path):
-    port = free_port()
+    port = free_port_ray_leaves_alone()  # Ray starts, and takes its ports, before the server binds this one
     url = f"http://127.0.0.1:{port}"
     log = tmp_path / "serve.log"
     env = {**os.environ, "SRSSIS_TOKEN": TOKEN}
