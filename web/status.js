@@ -17,6 +17,7 @@ export class StatusLine {
     this.text = '';
     this.history = [];
     this.timer = null;
+    this.lastFrame = null; // the last frame's metadata: a jittered grid is one only if the camera did not move since
   }
 
   // The line: a state name (loading, connecting, waiting, first-frame, refining, converged,
