@@ -9,9 +9,9 @@ each tap kept only where its depth and normal agree: a disocclusion or a new sur
 history), then blends it with its own estimate in proportion to paths per pixel (`blend`): an
 exponential average whose history counts for at most `max_history_spp` paths (the floor that
 keeps resampling blur and lag bounded, as SVGF-style accumulators do), and for at most
-`motion_history_spp` once the camera moved (a shorter history measured better in motion; why is
-open: not the resampling blur, docs/bench/history.md). Below the cap, a camera at rest gives exactly the progressive
-average of all its samples.
+`motion_history_spp` once the camera moved (a shorter history measured better in motion: the
+constant's note says why). Below the cap, a camera at rest gives exactly the progressive average
+of all its samples.
 
 Plain arrays in and out (`History`, `Prior`), so a render worker elsewhere can do it too.
 """
@@ -94,8 +94,7 @@ def at_rest(history: History, camera: Camera) -> bool:
 
 def history_cap(history: History, camera: Camera) -> float:
     """The paths a reprojected history may count for: max_history_spp at rest, motion_history_spp
-    once the camera moved (a shorter one scored better in motion; not for the resampling blur, which
-    Catmull-Rom resampling did not change: docs/bench/history.md)."""
+    once the camera moved."""
     s = settings()
     return s["max_history_spp"] if at_rest(history, camera) else s["motion_history_spp"]
 
