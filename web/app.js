@@ -18,7 +18,7 @@ import { MotionResolution } from './motion-resolution.js';
 
 // Options the running live session takes from the page at once (the "options" message), by the
 // page's name and the message's; mode and codec need a new session (the panel's reconnect).
-const LIVE_OPTIONS = { scale: 'scale', targetRate: 'target_rate', maxSpp: 'max_spp', denoise: 'denoise', accumulate: 'accumulate', predict: 'predict', jitter: 'jitter' };
+const LIVE_OPTIONS = { scale: 'scale', targetRate: 'target_rate', maxSpp: 'max_spp', denoise: 'denoise', accumulate: 'accumulate', predict: 'predict', jitter: 'jitter', sun: 'sun' };
 
 export class App {
   // What main.js loaded: shared/constants.json, shared/protocol.json, the page's options, the

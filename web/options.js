@@ -34,6 +34,7 @@ function spec(constants, protocol, defaultScene) {
     accumulate: ['accumulate', 'flag', true],
     predict: ['predict', 'choice', 'linear', up.predict.enum], // samples where the camera will be (srssis.predict); 'off': at the pose
     jitter: ['jitter', 'flag', true], // a resting view refined in jittered sample grids, each new view jittered (srssis.render.jitter), kept by the history
+    sun: ['sun', 'choice', constants.sun.session_default, constants.sun.modes], // 'client': the directional light drawn here with a shadow map (srssis.render.sun)
     // frames per second to hold while the camera moves, by drawing fewer pixels (motion-resolution.js); 0: off
     motionfps: ['motionFps', 'number', constants.motion_resolution.fps, [0, 60]],
     ui: ['ui', 'flag', true],

@@ -20,9 +20,10 @@ import { SamplePackPass } from './passes/SamplePackPass.js';
 import { OUTPUT, SuperResolutionPass } from './passes/SuperResolutionPass.js';
 import { PresentPass, VIEW } from './passes/PresentPass.js';
 import { HistoryPass } from './passes/HistoryPass.js';
+import { SunShadowPass } from './passes/SunShadowPass.js';
 import { CodeReadPass, PixelStreamPass } from './passes/StreamPasses.js';
 
-export const PASSES = [DecodePass, SampleGBufferPass, SamplePackPass, HistoryPass, SuperResolutionPass, PresentPass, CodeReadPass, PixelStreamPass];
+export const PASSES = [DecodePass, SampleGBufferPass, SamplePackPass, HistoryPass, SunShadowPass, SuperResolutionPass, PresentPass, CodeReadPass, PixelStreamPass];
 export const SHADERS = [...new Set(PASSES.flatMap((pass) => pass.shaders))]; // for loadShaders
 const MSAA_SAMPLES = 4; // the forward pass's, when MSAA is on
 
@@ -66,7 +67,8 @@ class Pipeline {
     this.gbufferPass = new SampleGBufferPass(shaders);
     this.packPass = new SamplePackPass(shaders);
     this.historyPass = new HistoryPass(shaders, constants.history, constants.display.luminance);
-    this.srPass = new SuperResolutionPass(this.scene, shaders, this.historyPass.uniforms);
+    this.sunPass = new SunShadowPass(this.scene, constants.sun);
+    this.srPass = new SuperResolutionPass(this.scene, shaders, { ...this.historyPass.uniforms, ...this.sunPass.uniforms });
     this.historyPass.attach(this.srPass.view);
     this.historyPass.setSize(1, 1, renderer);
     this.presentPass = new PresentPass(shaders, constants.display);
@@ -120,8 +122,12 @@ class Pipeline {
     return frame;
   }
 
+  // The SR pass told of the two latest samples; the client's sun on where the newer left it out.
   setSamples() {
-    this.srPass.setSamples(this.samples.older, this.samples.newer, this.packPass.texture);
+    const newer = this.samples.newer;
+    this.sunPass.setEnabled(newer?.meta.sun === 'client');
+    if (this.sunPass.uniforms.sunOn.value) this.sunPass.render(this.renderer);
+    this.srPass.setSamples(this.samples.older, newer, this.packPass.texture);
   }
 
   // The history takes in the newest sample once, seen from the first camera that draws it.
@@ -212,6 +218,6 @@ class Pipeline {
   }
 
   dispose() {
-    [this.decodePass, this.gbufferPass, this.packPass, this.historyPass, this.srPass, this.presentPass, this.codePass, this.pixelPass].forEach((p) => p.dispose());
+    [this.decodePass, this.gbufferPass, this.packPass, this.historyPass, this.sunPass, this.srPass, this.presentPass, this.codePass, this.pixelPass].forEach((p) => p.dispose());
   }
 }

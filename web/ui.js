@@ -50,6 +50,7 @@ export function createUi(app) {
   live.add(o, 'accumulate').name('accumulate (server)').onChange(set('accumulate'));
   live.add(o, 'predict', app.protocol.up.options.properties.predict.enum).name('predict the pose (server)').onChange(set('predict'));
   live.add(o, 'jitter').name('jittered samples (server)').onChange(set('jitter'));
+  live.add(o, 'sun', app.constants.sun.modes).name('sun drawn in (client: shadow map)').onChange(set('sun'));
   live.add({ connect: () => app.connect().catch(() => {}) }, 'connect').name('reconnect');
   live.add({ disconnect: () => app.disconnect() }, 'disconnect');
   const filter = gui.addFolder('filter (paper defaults)');

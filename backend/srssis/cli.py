@@ -56,25 +56,28 @@ def render(
     seed: int = typer.Option(0, min=0, max=2**32 - 1),
     max_depth: int = typer.Option(8, min=1, max=64, help="Path length limit (max_depth of Mitsuba's path integrator)."),
     denoise: str = typer.Option(conventions.constants()["denoise"]["still_default"], help="What cleans the irradiance after the last pass: oidn or off (as POST /api/sample's denoise)."),
+    sun: str = typer.Option(conventions.constants()["sun"]["still_default"], help="Where the directional lights' direct light is: sample (in the irradiance) or client (left out for the client's shadow map; as POST /api/sample's sun)."),
     out: Path = typer.Option(..., help="Output folder."),
 ) -> None:
     """Render one sample frame: radiance, irradiance (eq. 4), its 8-bit encoding, albedo, depth, normal."""
     from dataclasses import replace
 
     from srssis.render.denoise import check_method
+    from srssis.render.sun import check_mode
     from srssis.scene.gltf import load_gltf
     from srssis.stream.sample_io import write_sample
     from srssis.render.sampler import Sampler, check_resolution, progressive_plan
 
     check_resolution(width, height, spp)
     check_method(denoise)
+    check_mode(sun)
     scene_data = load_gltf(registry.resolve(scene))
     cam = _pick_camera(scene_data, camera, pose)
     sampler = Sampler(scene_data, max_depth=max_depth)
     with Progress(TextColumn("[bold]render[/] {task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} spp"),
                   TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True, disable=len(progressive_plan(width, height, spp)) < 2) as progress:
         task = progress.add_task(f"{width}x{height}", total=spp)
-        sample = sampler.render_progressive(cam, width, height, spp, seed,
+        sample = sampler.render_progressive(cam, width, height, spp, seed, sun=sun,
                                             progress=lambda done, total: progress.update(task, completed=done))
     sample = replace(sample, denoiser=denoise).finish()  # denoised after its last pass, as a still is
     meta = write_sample(out, sample, scene)

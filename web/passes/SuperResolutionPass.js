@@ -20,7 +20,7 @@ import { mergedMeshes } from './merge.js';
 // uv: (u, v, material index, 1); uv_derivatives: (dFdx(uv), dFdy(uv)), for the twin of the albedo's taps
 // centre: (the chosen centre's offset in pixels, how: centres.glsl CENTRE_*), COMPOSE programs only;
 // inverse_depth: (1 / view depth, its dFdx, dFdy)
-export const OUTPUT = { colour: 0, position: 1, normal: 2, albedo: 3, emissive: 4, irradiance: 5, filter: 6, uv: 7, uv_derivatives: 8, centre: 9, inverse_depth: 10 };
+export const OUTPUT = { colour: 0, position: 1, normal: 2, albedo: 3, emissive: 4, irradiance: 5, filter: 6, uv: 7, uv_derivatives: 8, centre: 9, inverse_depth: 10, sun: 11 };
 
 const PARAM_UNIFORMS = {
   sigma: 'sigma',
@@ -81,10 +81,10 @@ function ringOffsets(distancePx, magnification, out) {
 export class SuperResolutionPass {
   static shaders = ['superres.vert.glsl', 'superres.frag.glsl', 'depth.frag.glsl'];
 
-  // historyUniforms: HistoryPass's, shared by every material (history.glsl)
-  constructor(scene, shaders, historyUniforms = {}) {
+  // sharedUniforms: HistoryPass's and SunShadowPass's, shared by every material (history.glsl, sun.glsl)
+  constructor(scene, shaders, sharedUniforms = {}) {
     [this.vertexShader, this.fragmentShader, this.depthShader] = SuperResolutionPass.shaders.map((n) => shaderSource(shaders, n, SuperResolutionPass));
-    this.uniforms = { ...sampleUniforms(), ...historyUniforms };
+    this.uniforms = { ...sampleUniforms(), ...sharedUniforms };
     this.prepass = false;
     this.centres = false;
     this.materials = new Map(); // glTF material -> its ShaderMaterial

@@ -1,14 +1,15 @@
 // Super-resolution forward pass (paper sec. 3.3-3.5, Alg. 1 with line 10 fixed, eq. 5-8, 11-12).
 // Per fragment: reproject into the two latest samples, joint bilateral filter of their irradiance
-// (inner 3x3 window + self-adaptive outer ring), interpolate, colour = emissive + albedo * I, with
-// albedo and emissive integrated over the pixel's footprint (footprint.glsl).
+// (inner 3x3 window + self-adaptive outer ring), interpolate, add the sun the client draws
+// (sun.glsl), colour = emissive + albedo * I, with albedo and emissive integrated over the pixel's
+// footprint (footprint.glsl).
 // Work that cannot change the result is skipped (`conditional`): the older sample is filtered only
 // where it is used, the ring stops once it can no longer outweigh the inner window. Skipping is by
 // leaving loops (the samples, the taps), which a SIMD rasterizer such as SwiftShader does for a
 // whole quad at once; a branch's masked-off side it runs anyway. Per tap: one fetch, a few
 // multiplies for eq. 7, one exp2 for eq. 8; per pixel and sample one acos.
 // NumPy twin: backend/srssis/twin/superres.py (filter_sample, blend_samples), twin/footprint.py,
-// twin/history.py (the display-resolution history, blended in last).
+// twin/history.py (the display-resolution history, blended in), twin/sun.py (the sun, added last).
 precision highp float;
 precision highp int;
 precision highp sampler2D;
@@ -19,6 +20,7 @@ precision highp usampler2DArray;
 #include "packing.glsl"
 #include "history.glsl"
 #include "centres.glsl"
+#include "sun.glsl"
 
 in vec3 vWorldPosition;
 in vec3 vWorldNormal;
@@ -61,7 +63,7 @@ uniform float historySpp; // the newest sample's paths per texel: what one exact
 // 0 colour, 1 world position, 2 normal, 3 albedo, 4 emissive, 5 irradiance, 6 filter class,
 // 7 (uv, material index, 1), 8 (dFdx(uv), dFdy(uv)): what the albedo's footprint taps start from,
 // 9 (the chosen centre's offset, how, the lighting centre as 3 (y + 1) + x + 1; COMPOSE only), 10 (inverse view depth, its dFdx and dFdy,
-// material index + 1); in COMPOSE programs 2, 7, 8 and 10 are the fragment's own, 0, 3 and 4 as it
+// material index + 1), 11 the sun's irradiance (sun.glsl; 0 where off); in COMPOSE programs 2, 7, 8 and 10 are the fragment's own, 0, 3 and 4 as it
 // is drawn, the others the chosen centre's
 uniform int outputMode;
 uniform int materialIndex;
@@ -190,7 +192,7 @@ void materialAt(vec2 uvDx, vec2 uvDy, out vec3 albedo, out vec3 emissive) {
 
 // The fragment shaded (n: its normal, facing the camera): the SR maths of both samples, the
 // history, the material; outputs 0-6 (main writes the others).
-vec4 shade(vec2 uvDx, vec2 uvDy, vec3 n, out vec3 irradiance) {
+vec4 shade(vec2 uvDx, vec2 uvDy, vec3 n, vec3 pDx, vec3 pDy, out vec3 irradiance) {
   vec3 albedo, emissive;
   materialAt(uvDx, uvDy, albedo, emissive);
 
@@ -216,6 +218,8 @@ vec4 shade(vec2 uvDx, vec2 uvDy, vec3 n, out vec3 irradiance) {
     own *= historyAgreement(hI, hw, irr);
     irr = (hI * hw + irr * own) / (hw + own);
   }
+  vec3 sun = sunLight(vWorldPosition, n, pDx, pDy); // the samples and the history hold the rest
+  irr += sun;
 
   // the pixel's mean albedo times its irradiance: irradiance is smooth over a pixel, texture is not
   irradiance = irr;
@@ -226,11 +230,13 @@ vec4 shade(vec2 uvDx, vec2 uvDy, vec3 n, out vec3 irradiance) {
   else if (outputMode == 4) outValue = emissive;
   else if (outputMode == 5) outValue = irr;
   else if (outputMode == 6) outValue = classColour(c1);
+  else if (outputMode == 11) outValue = sun;
   return vec4(outValue, 1.0);
 }
 
 void main() {
   vec2 uvDx = dFdx(vUv), uvDy = dFdy(vUv); // in uniform control flow, before any branch
+  vec3 pDx = dFdx(vWorldPosition), pDy = dFdy(vWorldPosition);
   float inv = 1.0 / -(viewMatrix * vec4(vWorldPosition, 1.0)).z;
   vec2 dinv = vec2(dFdx(inv), dFdy(inv));
   float id = float(materialIndex + 1);
@@ -251,7 +257,7 @@ void main() {
   outColor = outputMode == 9 ? vec4(vec2(chosen - p), float(how), float(3 * l.y + l.x)) : shown;
 #else
   vec3 irradiance;
-  outColor = shade(uvDx, uvDy, n, irradiance);
+  outColor = shade(uvDx, uvDy, n, pDx, pDy, irradiance);
   outSurface = vec4(vUv, surfaceKey(id, n), inv);
   outIrradiance = vec4(irradiance, 1.0);
 #endif

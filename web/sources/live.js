@@ -28,8 +28,8 @@ export class LiveSampleSource {
   // message; onState(state) for 'open', 'failed', 'disconnected' and 'closed'.
   // protocol: shared/protocol.json, whose "down" messages' required fields are checked on arrival
   // codePass, renderer: read each frame's code (codePass.codes distinct codes: seqs modulo that)
-  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, denoise, accumulate, predict, jitter, protocol, codePass, renderer, onFrame, onMessage, onState }) {
-    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, denoise, accumulate, predict, jitter, protocol, codePass, renderer, onFrame, onMessage, onState });
+  constructor({ scene, mode, codec, width, height, scale, targetRate, maxSpp, denoise, accumulate, predict, jitter, sun, protocol, codePass, renderer, onFrame, onMessage, onState }) {
+    Object.assign(this, { scene, mode, codec, width, height, scale, targetRate, maxSpp, denoise, accumulate, predict, jitter, sun, protocol, codePass, renderer, onFrame, onMessage, onState });
     this.codes = codePass.codes;
     this.invalid = 0;
     this.metas = new Map(); // seq -> frame message, until its video frame is shown
@@ -59,6 +59,7 @@ export class LiveSampleSource {
         scale: this.scale, target_rate: this.targetRate, max_spp: this.maxSpp,
         ...(this.denoise !== undefined && { denoise: this.denoise }), ...(this.accumulate !== undefined && { accumulate: this.accumulate }),
         ...(this.predict !== undefined && { predict: this.predict }), ...(this.jitter !== undefined && { jitter: this.jitter }),
+        ...(this.sun !== undefined && { sun: this.sun }),
       }),
     });
     if (!response.ok) throw await refusal(response, 'session');

@@ -39,7 +39,7 @@ export class SessionController {
     this.kbps = 0;
     this.retries = 0; // refusals retried, over the page's life
     this.noWorkers = false; // the server said it has no render worker, and no frame has come since
-    this.settings = { denoise: null, accumulate: null, predict: null }; // the session's, as its hello and then its frames say
+    this.settings = { denoise: null, accumulate: null, predict: null, sun: null }; // the session's, as its hello and then its frames say
   }
 
   get stats() {

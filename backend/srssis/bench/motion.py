@@ -22,6 +22,9 @@ Methods, at each magnification:
   (web/passes/HistoryPass.js) on, replayed in order: each sample taken in at the pose of the first
   display frame drawn after it arrived, as the live page does (the other srssis rows have it off:
   the pipeline without it);
+- srssis predicted, client sun, and srssis predicted + history, client sun (scenes with a
+  directional light): the same two with samples that leave the sun's direct light to the client
+  (srssis.render.sun), which draws it with a shadow map at display resolution;
 - pixel streaming: native full-resolution radiance at the live spp, rendered at the pose of its
   start time, same rate and latency, shown unchanged from its arrival until the next (the live
   client's pixel mode): its lag is its real cost.
@@ -47,6 +50,7 @@ from srssis.bench.video import transmit, transmit_irradiance
 from srssis.camera import Camera
 from srssis.predict import PosePredictor
 from srssis.render import denoise, jitter
+from srssis.render import sun as sun_modes
 from srssis.render.accumulate import History
 from srssis.render.jobs import SampleJob
 from srssis.render.sampler import Sample, Sampler
@@ -58,6 +62,7 @@ from srssis.twin.superres import SampleFrame, seen_by_sample
 RAW, DENOISED, ACCUMULATED = "srssis", "srssis denoised", "srssis denoised + accumulated"
 PREDICTED = "srssis predicted"  # denoised + accumulated, sampled where the camera will be
 HISTORY = "srssis predicted + history"  # and the client's display history
+PREDICTED_SUN, HISTORY_SUN = f"{PREDICTED}, client sun", f"{HISTORY}, client sun"  # the sun drawn by the client
 PIXEL = "pixel streaming"
 SRSSIS_METHODS = {RAW: (denoise.OFF, False), DENOISED: (denoise.OIDN, False), ACCUMULATED: (denoise.OIDN, True)}
 EPS = 1e-9  # times are sums of fractions: a sample due exactly at a frame's time is there
@@ -201,15 +206,17 @@ def srssis_streams(sampler: Sampler, view: View, poses: list[Camera], scale: flo
     renderer = LocalRenderer(sampler_factory=lambda _: sampler)
     w, h = _size(view.width, view.height, scale)
     streams = {}
-    methods = [(m, d, a, poses) for m, (d, a) in SRSSIS_METHODS.items()]
+    methods = [(m, d, a, poses, sun_modes.SAMPLE) for m, (d, a) in SRSSIS_METHODS.items()]
     if predicted:  # jittered as a live session jitters each new view (Scheduler._fresh_view_jitter)
         jittered = [p.with_jitter(jitter.offset(k, scale)) for k, p in enumerate(predicted)]
-        methods.append((PREDICTED, *SRSSIS_METHODS[ACCUMULATED], jittered))
-    for method, denoiser, accumulate, along in methods:
+        methods.append((PREDICTED, *SRSSIS_METHODS[ACCUMULATED], jittered, sun_modes.SAMPLE))
+        if sun_modes.directional_lights(sampler.scene):
+            methods.append((PREDICTED_SUN, *SRSSIS_METHODS[ACCUMULATED], jittered, sun_modes.CLIENT))
+    for method, denoiser, accumulate, along, sun in methods:
         samples: list[Sample] = []
         for k, pose in enumerate(along):
             job = SampleJob(scene_path=str(view.path), camera=pose.with_aspect(w / h), width=w, height=h, spp=spp,
-                            seed=seed + k, denoise=denoiser)
+                            seed=seed + k, denoise=denoiser, sun=sun)
             history = History.of(samples[-1]) if accumulate and samples else None
             samples.append(renderer.sample(job, history=history))
         sent = transmit_irradiance([encode_sample(s)[0] for s in samples], fps=rate, codec=codec_name)
@@ -270,10 +277,13 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
         progress("samples")
     page.evaluate("(o) => window.srssis.setOptions(o)", {"history": False})  # the rows without it
     replayed = {}
+    with_history = {PREDICTED: HISTORY, PREDICTED_SUN: HISTORY_SUN}
     for scale in scales:
         page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": scale, "msaa": True, "interpolate": True})
-        replayed[scale] = history_images(page, cameras, view, shown, streams[scale][PREDICTED][1], rate, latency, fps)
-    keys = [(m, s) for s in scales for m in [*streams[s], HISTORY]] + [(PIXEL, 1.0)]
+        for stream, method in with_history.items():
+            if stream in streams[scale]:
+                replayed[method, scale] = history_images(page, cameras, view, shown, streams[scale][stream][1], rate, latency, fps)
+    keys = [(m, s) for s in scales for m in [*streams[s], *(h for p, h in with_history.items() if p in streams[s])]] + [(PIXEL, 1.0)]
     tallies = {key: Tally.empty() for key in keys}
     refs, grids = [], []
     for s in shown:
@@ -290,7 +300,10 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
                 buffers = view_buffers(page)  # the display's G-buffer at this pose (any scale's)
             masks[RAW, scale] = shown_masks(buffers, streams[scale][RAW][0], s)
             masks[PREDICTED, scale] = shown_masks(buffers, streams[scale][PREDICTED][0], s)
-            images[HISTORY, scale], masks[HISTORY, scale] = replayed[scale][s.frame], masks[PREDICTED, scale]
+            for stream, method in with_history.items():
+                if stream in streams[scale]:
+                    masks[stream, scale] = masks[PREDICTED, scale]  # the same poses
+                    images[method, scale], masks[method, scale] = replayed[method, scale][s.frame], masks[PREDICTED, scale]
         images[PIXEL, 1.0] = native_images[s.newer]
         masks[PIXEL, 1.0] = (*seen_masks(buffers, geometry_frame(natives[s.newer])), None)  # it shows one frame
         best = lambda ref: max(psnr(image, ref) for image in images.values())  # noqa: E731

@@ -20,7 +20,10 @@ Methods, per magnification s (sample w/s × h/s):
 - srssis jittered ×k² (history): a resting view's k × k cycle of jittered samples
   (srssis.render.jitter), each at the same spp through the codec, taken in by the history one by
   one at the view's camera, as a resting live session sends them: as many paths in all as native
-  (at ×2 and ×4: JITTERED_SCALES).
+  (at ×2 and ×4: JITTERED_SCALES);
+- srssis, client sun / srssis jittered ×k², client sun (scenes with a directional light): the same
+  two from samples without the sun's direct light, which the client draws with a shadow map
+  (srssis.render.sun, web/passes/SunShadowPass.js).
 """
 
 from __future__ import annotations
@@ -38,11 +41,12 @@ from srssis.bench.metrics import display_float, flip, psnr, psnr_noise_corrected
 from srssis.bench.references import CEILING_SEEDS, cached_spp, noise_ceiling, reference_radiance, reference_sample
 from srssis.stream.sample_io import encode_sample
 from srssis.render import denoise, jitter
+from srssis.render import sun as sun_modes
 from srssis.render.sampler import Sample, Sampler
 from srssis.twin.superres import SampleFrame, ViewBuffers, bilinear_irradiance
 from srssis.bench import upscale
 from srssis.bench.client import draw_and_read, open_client, read_buffer, sample_message
-from srssis.bench.rows import (ACCUMULATED, DENOISED, JITTERED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME,  # noqa: F401
+from srssis.bench.rows import (ACCUMULATED, CLIENT_SUN, DENOISED, JITTERED, JITTERED_SUN, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME,  # noqa: F401
                                NO_HISTORY, SRSSIS, QualityRow)  # ACCUMULATED and the live natives: srssis.bench.live's
 from srssis.bench.video import transmit, transmit_irradiance
 
@@ -133,20 +137,20 @@ def show_in_turn(page, messages: list[dict], **options) -> np.ndarray:
 
 
 def jitter_cycle(sampler: Sampler, view: View, camera: Camera, w: int, h: int, scale: float, spp: int, seed: int,
-                 codec_name: str) -> list[tuple[Sample, tuple[dict, np.ndarray, codec.Mapping, int]]]:
+                 codec_name: str, sun: str = sun_modes.SAMPLE) -> list[tuple[Sample, tuple[dict, np.ndarray, codec.Mapping, int]]]:
     """The samples a resting live session sends of `camera` at this magnification (its jitter
     cycle), each with what the client receives of it (streamed_sample)."""
     cycle = []
     for k, offset in enumerate(jitter.sequence(jitter.cells(scale))):
-        sample = render_sample(sampler, view, camera.with_jitter(offset), w, h, spp, seed + 1 + k, footprint=jitter.footprint(scale))
+        sample = render_sample(sampler, view, camera.with_jitter(offset), w, h, spp, seed + 1 + k, footprint=jitter.footprint(scale), sun=sun)
         cycle.append((sample, streamed_sample(sample, view.scene, codec_name)))
     return cycle
 
 
 def jittered_case(page, sampler: Sampler, view: View, camera: Camera, w: int, h: int, scale: float, spp: int, seed: int,
-                  codec_name: str) -> tuple[np.ndarray, int]:
+                  codec_name: str, sun: str = sun_modes.SAMPLE) -> tuple[np.ndarray, int]:
     """A resting view's jitter cycle at this magnification, shown in turn: (image, mean bytes per frame)."""
-    streamed = [s for _, s in jitter_cycle(sampler, view, camera, w, h, scale, spp, seed, codec_name)]
+    streamed = [s for _, s in jitter_cycle(sampler, view, camera, w, h, scale, spp, seed, codec_name, sun)]
     return show_in_turn(page, [s[0] for s in streamed], history=True), int(np.mean([s[3] for s in streamed]))
 
 
@@ -170,13 +174,13 @@ def streamed_radiance(radiance: np.ndarray, codec_name: str) -> tuple[np.ndarray
 
 
 def render_sample(sampler: Sampler, view: View, camera: Camera, width: int, height: int, spp: int, seed: int,
-                  texel_centre: bool | None = None, footprint: float = 0.0) -> Sample:
+                  texel_centre: bool | None = None, footprint: float = 0.0, sun: str = sun_modes.SAMPLE) -> Sample:
     """`Sampler.render_progressive`, cached on disk like the references (bit-identical either way),
     so a repeated bench run judges the very same samples without rendering them again. Texel-centred
     as the sampler is, unless `texel_centre` says otherwise."""
     centre = sampler.texel_centre if texel_centre is None else texel_centre
     return reference_sample(view.path, camera, width, height, spp, seed=seed, sampler=sampler, texel_centre=centre,
-                            footprint=footprint)
+                            footprint=footprint, sun=sun)
 
 
 def native_case(sampler: Sampler, view: View, spp: int, seed: int, codec_name: str) -> Case:
@@ -204,6 +208,13 @@ def magnified_case(page, sampler: Sampler, view: View, scale: float, spp: int, s
     case.bytes_per_frame.update({SRSSIS: size, NO_MSAA: size, BILINEAR: size, NO_HISTORY: size})
     if scale in JITTERED_SCALES:
         case.images[JITTERED], case.bytes_per_frame[JITTERED] = jittered_case(page, sampler, view, camera, w, h, scale, spp, seed, codec_name)
+    if sun_modes.directional_lights(sampler.scene):  # the same, the sun drawn by the client
+        without = render_sample(sampler, view, camera, w, h, spp, seed, sun=sun_modes.CLIENT)
+        message, _, _, case.bytes_per_frame[CLIENT_SUN] = streamed_sample(without, view.scene, codec_name)
+        case.images[CLIENT_SUN] = show_samples(page, view.scene, [message], msaa=True)
+        if scale in JITTERED_SCALES:
+            case.images[JITTERED_SUN], case.bytes_per_frame[JITTERED_SUN] = jittered_case(
+                page, sampler, view, camera, w, h, scale, spp, seed, codec_name, sun_modes.CLIENT)
     message, _, _, size = streamed_sample(denoised(sample), view.scene, codec_name)
     case.images[DENOISED] = show_samples(page, view.scene, [message], msaa=True)
     case.bytes_per_frame[DENOISED] = size

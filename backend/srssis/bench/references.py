@@ -111,11 +111,12 @@ class ReferenceSpec:
     max_depth: int = DEFAULT_MAX_DEPTH
     texel_centre: bool = False  # a sample frame's texel-centred paths (Sampler); a reference jitters (a pixel average)
     footprint: float = 0.0  # texel-centred paths spread over this many texels around the centre (Sampler.render)
+    sun: str = "sample"  # "client": a sample frame without its sun's direct light (srssis.render.sun)
 
     @classmethod
     def of(cls, scene: str | Path | Scene, camera: Camera | str, width: int, height: int,
            seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, texel_centre: bool = False,
-           footprint: float = 0.0) -> "ReferenceSpec":
+           footprint: float = 0.0, sun: str = "sample") -> "ReferenceSpec":
         """`scene`: a built-in name, a .glb/.gltf path or a loaded Scene; `camera`: a Camera or the
         name of one of the scene's poses (the scene is then loaded, once, and that Scene rendered)."""
         label = _label(scene)
@@ -124,7 +125,7 @@ class ReferenceSpec:
             camera = scene.pose(camera)
         path = _scene_path(scene)
         return cls(scene if isinstance(scene, Scene) else path, path, label, camera.with_aspect(width / height),
-                   width, height, seed, max_depth, bool(texel_centre), float(footprint))
+                   width, height, seed, max_depth, bool(texel_centre), float(footprint), sun)
 
     def with_seed(self, seed: int) -> "ReferenceSpec":
         return replace(self, seed=seed)
@@ -142,6 +143,8 @@ class ReferenceSpec:
             ident["texel_centre"] = centred.VERSION
         if self.footprint:  # named only when on, as texel_centre
             ident["footprint"] = self.footprint
+        if self.sun != "sample":  # named only when not the paper's, as texel_centre
+            ident["sun"] = self.sun
         return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:24]
 
     def stem(self, spp: int) -> Path:
@@ -203,7 +206,7 @@ def _state_path(stem: Path) -> Path:
 def _save_state(stem: Path, sample: Sample) -> Path:
     scalars = {"camera": json.dumps(sample.camera.model_dump()), "width": sample.width, "height": sample.height,
                "spp": sample.spp, "seed": sample.seed, "passes": sample.passes, "render_ms": sample.render_ms,
-               "variant": sample.variant, "max_depth": sample.max_depth, "footprint": sample.footprint}
+               "variant": sample.variant, "max_depth": sample.max_depth, "footprint": sample.footprint, "sun": sample.sun}
     path = _state_path(stem)
     atomic_write(path, lambda f: np.savez(f, meta=np.array(json.dumps(scalars)),
                                           **{k: getattr(sample, k) for k in _STATE_ARRAYS}))
@@ -292,7 +295,7 @@ def _radiance(spec: ReferenceSpec, spp: int, progress: Progress | None, sampler:
 
     try:
         sample = sampler.render_progressive(spec.camera, spec.width, spec.height, spp, spec.seed, max_depth=spec.max_depth,
-                                            progress=progress, start=start, on_pass=on_pass, footprint=spec.footprint)
+                                            progress=progress, start=start, on_pass=on_pass, footprint=spec.footprint, sun=spec.sun)
     except BaseException:
         checkpoint()
         raise
@@ -359,9 +362,9 @@ def noise_ceiling(scene: str | Path | Scene, camera: Camera | str, width: int, h
 def reference_sample(scene: str | Path | Scene, camera: Camera | str, width: int, height: int, spp: int,
                      seed: int = REFERENCE_SEED, max_depth: int = DEFAULT_MAX_DEPTH, progress: Progress | None = None,
                      sampler: Sampler | Callable[[], Sampler] | None = None, texel_centre: bool = False,
-                     footprint: float = 0.0) -> Sample:
+                     footprint: float = 0.0, sun: str = "sample") -> Sample:
     """The whole converged Sample behind a reference (radiance, emission, albedo, G-buffer, and so
     its irradiance): a converged *sample frame*, cached like the reference. `texel_centre`: its
     paths start at texel centres, as a live sample's do (Sampler), instead of jittered; `footprint`:
-    spread over that many texels around them."""
-    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth, texel_centre, footprint).sample(spp, progress, sampler)
+    spread over that many texels around them; `sun`: "client", without its sun (srssis.render.sun)."""
+    return ReferenceSpec.of(scene, camera, width, height, seed, max_depth, texel_centre, footprint, sun).sample(spp, progress, sampler)

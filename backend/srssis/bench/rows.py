@@ -18,6 +18,7 @@ SERVER_NATIVE = "native radiance"
 SRSSIS, NATIVE = "srssis", "native pixel streaming"
 DENOISED, ACCUMULATED = "srssis denoised", "srssis denoised + accumulated"
 NO_HISTORY, JITTERED = "srssis (no history)", "srssis jittered ×k² (history)"  # Table 1 at rest
+CLIENT_SUN, JITTERED_SUN = f"{SRSSIS}, client sun", f"{JITTERED}, client sun"  # the same, the sun drawn by the client (scenes with one)
 NATIVE_DENOISED, NATIVE_EQUAL_TIME = "native pixel streaming denoised", "native at equal server time"
 NATIVE_EQUAL_TIME_DENOISED = "native at equal server time, denoised"
 # the live variants in Tables 4 and 5 (srssis.bench.stream_cost): the streams, and the server's steps

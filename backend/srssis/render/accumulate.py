@@ -41,12 +41,13 @@ class History:
     depth: np.ndarray  # (H, W) view depth, 0 where the ray missed
     normal: np.ndarray  # (H, W, 3) world unit normals
     valid: np.ndarray  # (H, W) bool
+    sun: str = "sample"  # srssis.render.sun: whether the directional lights' direct light is in it ("sample") or not
 
     @classmethod
     def of(cls, sample) -> "History":
         """A finished sample's history (srssis.render.sampler.Sample: its accumulated irradiance)."""
         irradiance, length = sample.accumulated
-        return cls(sample.camera, irradiance, length, sample.depth, sample.normal, sample.valid & sample.hit)
+        return cls(sample.camera, irradiance, length, sample.depth, sample.normal, sample.valid & sample.hit, sample.sun)
 
 
 @dataclass(frozen=True)

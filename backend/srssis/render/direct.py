@@ -22,34 +22,23 @@ import numpy as np
 
 from srssis.camera import Camera
 from srssis import conventions
-from srssis.render.sampler import Sample, Sampler, check_max_depth, check_resolution, fill_from_neighbours
-from srssis.render.variant import mitsuba, select_variant
+from srssis.render.estimate import fill_from_neighbours
+from srssis.render.sampler import Sample, Sampler, check_max_depth, check_resolution
+from srssis.render import plugins
 
 INTEGRATOR = "srssis_direct_irradiance"
-_registered: set[str] = set()  # variants the integrator is registered for
 
 
 def _make_class(mi):
     import drjit as dr
 
-    def mis_weight(pdf_a, pdf_b):
-        a2 = dr.square(pdf_a)
-        w = a2 / (a2 + dr.square(pdf_b))
-        return dr.detach(dr.select(dr.isfinite(w), w, 0))
+    mis_weight = plugins.mis_weight
 
-    class DirectIrradianceIntegrator(mi.SamplingIntegrator):
+    class DirectIrradianceIntegrator(plugins.first_vertex_base(mi)):
         """Per camera ray: E/π at the first hit as seen by a white two-sided Lambertian; 0 on a miss."""
 
-        def __init__(self, props):
-            super().__init__(props)
-            self.max_depth = int(props.get("max_depth", 8))
-            # The light reflected from the secondary vertex: paths one segment shorter than the whole.
-            self.path = mi.load_dict({"type": "path", "max_depth": self.max_depth - 1}) if self.max_depth >= 3 else None
-
         def sample(self, scene, sampler, ray, medium=None, active=True):
-            active = mi.Bool(active)
-            si = scene.ray_intersect(mi.Ray3f(ray), ray_flags=mi.RayFlags.All, coherent=True, active=active)
-            hit = active & si.is_valid()
+            active, si, hit = self.first_hit(scene, ray, active)
             result = mi.Spectrum(0.0)
             if self.max_depth < 2:  # max_depth 1: the radiance is the emission alone, so I = 0
                 return result, hit, [dr.select(hit, 1.0, 0.0)]
@@ -93,16 +82,7 @@ def _make_class(mi):
 
 def register() -> None:
     """Register the integrator with Mitsuba for the selected variant (idempotent)."""
-    mi = mitsuba()
-    variant = select_variant()
-    if variant in _registered:
-        return
-    cls = _make_class(mi)
-    try:
-        mi.register_integrator(INTEGRATOR, lambda props: cls(props))
-    except Exception:  # already registered (e.g. by a reloaded copy of this module): keep that one
-        pass
-    _registered.add(variant)
+    plugins.register(INTEGRATOR, _make_class)
 
 
 def integrator_spec(max_depth: int) -> dict:

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt
 from srssis import SrssisError, conventions
 from srssis.camera import Camera
 from srssis.render import denoise as denoising
+from srssis.render import sun as sun_modes
 from srssis.render.centred import check_footprint
 from srssis.render.sampler import DEFAULT_MAX_DEPTH, MAX_DEPTH_RANGE, check_resolution, progressive_plan
 
@@ -72,6 +73,7 @@ class SampleRequest(BaseModel):
     seed: Annotated[StrictInt, Field(ge=0, le=2**32 - 1)] = 0
     max_depth: Annotated[StrictInt, Field(ge=MAX_DEPTH_RANGE[0], le=MAX_DEPTH_RANGE[1])] = DEFAULT_MAX_DEPTH
     denoise: Literal[tuple(denoising.methods())] = denoising.settings()["still_default"]
+    sun: Literal[tuple(sun_modes.modes())] = sun_modes.settings()["still_default"]
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,7 @@ class SampleJob:
     max_depth: int = DEFAULT_MAX_DEPTH
     denoise: str = denoising.OFF  # what cleans the finished sample's irradiance (srssis.render.denoise)
     footprint: float = 0.0  # texels a texel's paths spread over around its centre (Sampler.render): a jittered grid's
+    sun: str = sun_modes.SAMPLE  # where the directional lights' direct light is computed (srssis.render.sun)
 
     @property
     def cost(self) -> int:
@@ -98,6 +101,7 @@ class SampleJob:
         check_resolution(self.width, self.height, self.spp)
         denoising.check_method(self.denoise)
         check_footprint(self.footprint)
+        sun_modes.check_mode(self.sun)
         check_cost(self.width, self.height, self.spp, max_cost)
 
 
@@ -113,7 +117,7 @@ class StillRequest(SampleJob):
     def from_body(cls, body: SampleRequest, scene_path: Path | str) -> "StillRequest":
         return cls(scene=body.scene, scene_path=str(scene_path), camera=body.camera, width=body.width,
                    height=body.height, spp=body.spp, seed=body.seed, max_depth=body.max_depth,
-                   denoise=body.denoise)
+                   denoise=body.denoise, sun=body.sun)
 
     def plan(self) -> list[int]:
         """The spp of each pass (as `srssis render` renders it: the same bits)."""
@@ -124,7 +128,7 @@ class StillRequest(SampleJob):
         refines the sample so far (the sampler seeds it from the pass number). `last`: the pass
         after which the sample is denoised as the request asks (never the passes before)."""
         return SampleJob(self.scene_path, self.camera, self.width, self.height, spp, self.seed, self.max_depth,
-                         self.denoise if last else denoising.OFF)
+                         self.denoise if last else denoising.OFF, sun=self.sun)
 
 
 __all__ = ["ClientBusy", "DEFAULT_SPP", "NoWorkers", "RenderCancelled", "RenderTimeout", "SampleJob", "SampleRequest",

@@ -20,7 +20,9 @@ from srssis.camera import Camera, sensor_dict, update_sensor
 from srssis.scene.gltf import Scene, load_gltf
 from srssis.scene.to_mitsuba import to_mitsuba
 from srssis.render import centred, denoise
+from srssis.render import sun as sun_modes
 from srssis.render.accumulate import Prior, blend
+from srssis.render.estimate import estimate_irradiance
 from srssis.render.shapes import KERNELS, Shape, shape
 from srssis.render.variant import mitsuba, select_variant
 
@@ -82,48 +84,6 @@ def pass_seed(seed: int, pass_index: int) -> int:
     return (seed + pass_index * 0x9E3779B1) & 0xFFFFFFFF
 
 
-def estimate_irradiance(radiance, emission, albedo, hit):
-    """eq. 4, I = (L − Le) / albedo per channel, with where it is undefined made explicit.
-
-    A channel whose albedo is ≈ 0 takes the mean of the pixel's defined channels; a pixel that hit
-    geometry but has no defined channel takes the mean of its defined neighbours; a pixel whose
-    ray missed is 0 and invalid. Returns (irradiance float32 HxWx3, valid bool HxW), never NaN.
-    """
-    eps = conventions.constants()["irradiance"]["albedo_epsilon"]
-    defined = albedo > eps
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(defined, np.maximum(radiance - emission, 0) / np.where(defined, albedo, 1), 0)
-    count = defined.sum(-1, keepdims=True)
-    mean = ratio.sum(-1, keepdims=True) / np.maximum(count, 1)
-    irr = np.where(defined, ratio, mean)
-    valid = count[..., 0] > 0
-    irr = fill_from_neighbours(irr, valid, hit & ~valid)
-    valid = valid | (hit & (irr.sum(-1) > 0))
-    irr[~valid] = 0
-    return np.nan_to_num(irr, nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32), valid
-
-
-def fill_from_neighbours(irr, valid, holes, iterations: int = 8):
-    """irr with each hole pixel set to the mean of its known 3×3 neighbours, growing inward for
-    up to `iterations` rings (the holes no known pixel reaches stay as they were)."""
-    if not holes.any():
-        return irr
-    irr, known = irr.copy(), valid.copy()
-    for _ in range(iterations):
-        todo = holes & ~known
-        if not todo.any():
-            break
-        w = np.pad(known.astype(np.float32), 1)
-        v = np.pad(irr * known[..., None], ((1, 1), (1, 1), (0, 0)))
-        h, wd = known.shape
-        wsum = sum(w[dy : dy + h, dx : dx + wd] for dy in range(3) for dx in range(3))
-        vsum = sum(v[dy : dy + h, dx : dx + wd] for dy in range(3) for dx in range(3))
-        fill = todo & (wsum > 0)
-        irr[fill] = vsum[fill] / wsum[fill][:, None]
-        known = known | fill
-    return irr
-
-
 @dataclass
 class Sample:
     """One sample frame: per-pixel means over `spp` paths (row 0 is the image's top row)."""
@@ -146,6 +106,7 @@ class Sample:
     prior: Prior | None = None  # an earlier view's accumulated irradiance, reprojected (accumulate.py)
     denoiser: str = denoise.OFF  # what cleans the irradiance before it is mapped (denoise.py)
     footprint: float = 0.0  # texels a texel's paths are spread over around its centre (0: all from it)
+    sun: str = sun_modes.SAMPLE  # where the directional lights' direct light is (srssis.render.sun): "client": not in it
 
     @property
     def hit(self) -> np.ndarray:
@@ -268,10 +229,12 @@ class Sampler:
         image = mitsuba().render(self._mi_scene, sensor=sensor, integrator=integrator, spp=spp, seed=seed)
         return view.crop(np.array(image, dtype=np.float32))
 
-    def _integrator(self, name: str, max_depth: int):
+    def _integrator(self, name: str, max_depth: int, sun: str = sun_modes.SAMPLE):
         if name != "radiance":
             return self._integrators[name]
-        return self.integrator({"type": "path", "max_depth": max_depth})
+        if not sun_modes.directional_lights(self.scene):  # no sun to leave out: the same paths either way
+            sun = sun_modes.SAMPLE
+        return self.integrator(sun_modes.radiance_spec(max_depth, sun))
 
     def integrator(self, spec: dict):
         """The Mitsuba integrator of `spec` (a plain, JSON-able load_dict dictionary; a registered
@@ -296,9 +259,11 @@ class Sampler:
             integrator = self.integrator(integrator)
         return self._run(integrator, key, shape(camera, width, height), spp, seed)
 
-    def _render(self, name: str, view: Shape, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH) -> np.ndarray:
+    def _render(self, name: str, view: Shape, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH,
+                sun: str = sun_modes.SAMPLE) -> np.ndarray:
         """One buffer of a jittered pass (Mitsuba's film: paths spread over each texel)."""
-        return self._run(self._integrator(name, max_depth), f"{name}/{max_depth}", view, spp, seed)
+        key = f"{name}/{max_depth}" + ("" if sun == sun_modes.SAMPLE or name != "radiance" else f"/sun-{sun}")
+        return self._run(self._integrator(name, max_depth, sun), key, view, spp, seed)
 
     def _gbuffer(self, view: Shape, seed: int):
         """World normal, position and hit mask of the ray through each pixel's centre, as a
@@ -327,43 +292,48 @@ class Sampler:
         normal *= np.where((normal * direction).sum(-1, keepdims=True) > 0, -1.0, 1.0)
         return normal, position, view.crop(np.array(si.is_valid()).reshape(height, width))
 
-    def _pass(self, view: Shape, spp: int, seed: int, max_depth: int, footprint: float = 0.0) -> dict:
+    def _pass(self, view: Shape, spp: int, seed: int, max_depth: int, footprint: float = 0.0, sun: str = sun_modes.SAMPLE) -> dict:
         centred_rays = self.texel_centre and not self.variant.startswith("scalar")  # scalar: no vectorised rays
         if (view.camera.jittered or footprint > 0) and not centred_rays:
             raise ValueError("a jittered sample or a footprint needs texel-centred rays (irradiance.texel_centre) and a vectorised variant")
+        tag = f"radiance/{max_depth}" + ("" if sun == sun_modes.SAMPLE else f"/sun-{sun}")
         if centred_rays:
-            return centred.render_pass(self._mi_scene, self._sensor(view), view, spp, seed, self._integrator("radiance", max_depth),
+            return centred.render_pass(self._mi_scene, self._sensor(view), view, spp, seed, self._integrator("radiance", max_depth, sun),
                                        self._integrators["emission"], self._integrators["albedo"], owner=id(self),
-                                       tag=f"radiance/{max_depth}", footprint=footprint)
+                                       tag=tag, footprint=footprint)
         # Jittered: same seed and spp, so albedo averages exactly the sub-pixel rays that radiance did.
-        return {name: self._render(name, view, spp, seed, max_depth) for name in ("radiance", "emission", "albedo")}
+        return {name: self._render(name, view, spp, seed, max_depth, sun) for name in ("radiance", "emission", "albedo")}
 
     def render(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0, max_depth: int | None = None,
-               footprint: float = 0.0) -> Sample:
+               footprint: float = 0.0, sun: str = sun_modes.SAMPLE) -> Sample:
         """A sample of `camera` at width × height. Its camera is the one it was rendered with:
         aspect width / height, near and far snapped (srssis.render.shapes). `footprint`: texels its
-        texels' paths spread over around their centres (centred.footprint_buffers; 0: none)."""
+        texels' paths spread over around their centres (centred.footprint_buffers; 0: none). `sun`:
+        "client" leaves the directional lights' direct light at the first hit out (srssis.render.sun)."""
         centred.check_footprint(footprint)
+        sun_modes.check_mode(sun)
+        if sun == sun_modes.CLIENT:
+            sun_modes.check_drawable(self.scene)
         check_resolution(width, height, spp)
         max_depth = self.max_depth if max_depth is None else check_max_depth(max_depth)
         view = shape(camera, width, height)
         camera = view.camera
         t0 = time.perf_counter()
-        buffers = self._pass(view, spp, seed, max_depth, footprint)
+        buffers = self._pass(view, spp, seed, max_depth, footprint, sun)
         normal, position, hit = self._gbuffer(view, seed)
         normal = np.where(hit[..., None], normal, 0).astype(np.float32)
         depth = np.where(hit, (position - camera.position) @ camera.forward, 0).astype(np.float32)
         return Sample(camera=camera, width=width, height=height, spp=spp, seed=seed, passes=1,
                       depth=depth, normal=normal, position=position.astype(np.float32),
                       render_ms=1000 * (time.perf_counter() - t0), variant=self.variant, max_depth=max_depth,
-                      footprint=float(footprint), **buffers)
+                      footprint=float(footprint), sun=sun, **buffers)
 
     def refine(self, sample: Sample, spp: int) -> Sample:
         """Progressive accumulation: spp more paths per pixel for the same camera and resolution."""
         check_resolution(sample.width, sample.height, spp)
         t0 = time.perf_counter()
         new = self._pass(shape(sample.camera, sample.width, sample.height), spp, pass_seed(sample.seed, sample.passes), sample.max_depth,
-                         sample.footprint)
+                         sample.footprint, sample.sun)
         total = sample.spp + spp
         mixed = {k: (getattr(sample, k) * sample.spp + new[k] * spp) / total for k in new}
         return replace(sample, spp=total, passes=sample.passes + 1,
@@ -372,7 +342,7 @@ class Sampler:
     def render_progressive(self, camera: Camera, width: int, height: int, spp: int, seed: int = 0,
                            max_depth: int | None = None, progress: Progress | None = None,
                            start: Sample | None = None, on_pass: Callable[[Sample], None] | None = None,
-                           footprint: float = 0.0) -> Sample:
+                           footprint: float = 0.0, sun: str = sun_modes.SAMPLE) -> Sample:
         """An spp-path render in passes of PASS_SPP (fewer spp per pass above STILL_PASS_COST path samples:
         progressive_plan): what `srssis render`, the still-frame service and the references all do,
         so the same inputs give the same bits everywhere. Raising from `progress` stops it there.
@@ -384,9 +354,10 @@ class Sampler:
         plan = progressive_plan(width, height, spp)
         sample = start
         if sample is None:
-            sample = self.render(camera, width, height, plan[0], seed, max_depth, footprint)
+            sample = self.render(camera, width, height, plan[0], seed, max_depth, footprint, sun)
         elif (sample.spp != sum(plan[:sample.passes]) or (sample.width, sample.height, sample.seed) != (width, height, seed)
-              or (max_depth is not None and max_depth != sample.max_depth) or sample.footprint != footprint):
+              or (max_depth is not None and max_depth != sample.max_depth) or sample.footprint != footprint
+              or sample.sun != sun):
             raise ValueError(f"a {sample.spp} spp sample in {sample.passes} passes ({sample.width}x{sample.height}, seed "
                              f"{sample.seed}) does not begin a {width}x{height} {spp} spp render with seed {seed}")
         for n in [None, *plan[sample.passes:]]:

@@ -106,13 +106,13 @@ class LocalRenderer:
         sampler = self.sampler(job.scene_path)
         if previous is None:
             sample = sampler.render(job.camera, job.width, job.height, job.spp, job.seed, max_depth=job.max_depth,
-                                    footprint=job.footprint)
-            if history is not None:
+                                    footprint=job.footprint, sun=job.sun)
+            if history is not None and history.sun == sample.sun:  # another sun mode: another signal, no history
                 sample.prior = reproject(history, sample.camera, sample.position, sample.normal, sample.valid)
         elif (previous.camera != sample_camera(job.camera, job.width, job.height)
-                or (previous.width, previous.height, previous.max_depth, previous.footprint)
-                != (job.width, job.height, job.max_depth, job.footprint)):
-            raise ValueError("a sample is refined only by a job for its own view (camera, size, max_depth, footprint)")
+                or (previous.width, previous.height, previous.max_depth, previous.footprint, previous.sun)
+                != (job.width, job.height, job.max_depth, job.footprint, job.sun)):
+            raise ValueError("a sample is refined only by a job for its own view (camera, size, max_depth, footprint, sun)")
         else:
             sample = sampler.refine(previous, job.spp)  # keeps previous's prior: at rest, the exact progressive average
         sample.denoiser = job.denoise

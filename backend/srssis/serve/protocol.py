@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, Valida
 from srssis import conventions
 from srssis.camera import Camera
 from srssis.render import denoise as denoising
+from srssis.render import sun as sun_modes
 
 PROTOCOL = conventions.load("protocol.json")
 OPTION_RANGES = PROTOCOL["up"]["options"]["properties"]
@@ -41,6 +42,7 @@ class OptionsMessage(_Message):
     accumulate: StrictBool | None = None  # false: the session's history is dropped
     predict: Literal["off", "linear"] | None = None  # linear: samples where the camera will be (srssis.predict)
     jitter: StrictBool | None = None  # true: a resting view is refined in jittered sample grids, and each new view is jittered
+    sun: Literal[tuple(sun_modes.modes())] | None = None  # client: the directional lights drawn by the client (srssis.render.sun)
 
 
 class PingMessage(_Message):
@@ -120,7 +122,7 @@ def error_message(message: str, code: str | None = None) -> str:
 
 
 def hello_message(session: str, codec: str, bitrate: int, mode: str, denoise: str, accumulate: bool,
-                  predict: str = "off") -> str:
-    """The session's settings as it opens (denoise, accumulate, predict: what the options message changes)."""
+                  predict: str = "off", sun: str = "sample") -> str:
+    """The session's settings as it opens (denoise, accumulate, predict, sun: what the options message changes)."""
     return json.dumps({"type": "hello", "session": session, "codec": codec, "bitrate": bitrate, "mode": mode,
-                       "denoise": denoise, "accumulate": accumulate, "predict": predict})
+                       "denoise": denoise, "accumulate": accumulate, "predict": predict, "sun": sun})

@@ -60,6 +60,7 @@ def sample_meta(sample: Sample, mapping: codec.Mapping, scene: str) -> dict:
         "denoise": sample.denoiser,  # srssis.render.denoise: what cleaned the irradiance
         "denoise_ms": round(sample.denoise_ms, 2),  # 0 where it is off
         "history_spp": round(sample.history_spp, 2),  # mean paths per valid pixel behind it, accumulated history included
+        "sun": sample.sun,  # srssis.render.sun: "client", the directional lights' direct light is the client's to add
     }
 
 

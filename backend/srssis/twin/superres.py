@@ -237,8 +237,10 @@ def filter_sample(view: ViewBuffers, sample: SampleFrame, scale: float, params: 
 
 
 def blend_samples(view: ViewBuffers, older: SampleFrame | None, newer: SampleFrame, scale: float,
-                  params: Params, alpha: float = 1.0, background=(0.0, 0.0, 0.0), stats: dict | None = None):
-    """eq. 11–12 and the final blend. Returns (colour (H, W, 3) linear, irradiance, class of the
+                  params: Params, alpha: float = 1.0, background=(0.0, 0.0, 0.0), stats: dict | None = None,
+                  sun: np.ndarray | None = None):
+    """eq. 11–12 and the final blend, `sun` (H, W, 3: srssis.twin.sun.sun_light, where the client
+    draws it) added to the irradiance. Returns (colour (H, W, 3) linear, irradiance, class of the
     newer sample). A sample without weight falls back to the other; both empty → the newer
     sample's mean irradiance (a flat estimate, never black noise). With `params.conditional` the
     older sample is filtered only where its estimate is used: where interpolation weighs it
@@ -259,6 +261,8 @@ def blend_samples(view: ViewBuffers, older: SampleFrame | None, newer: SampleFra
     both = has_new & has_old
     irr = np.where(both[..., None], (1 - a) * i_old + a * i_new,
                    np.where(has_new[..., None], i_new, np.where(has_old[..., None], i_old, np.asarray(newer.mean_irradiance, np.float64))))
+    if sun is not None:
+        irr = irr + sun
     colour = view.emissive + view.albedo * irr
     colour = np.where(view.covered[..., None], colour, np.asarray(background, np.float64))
     return colour, irr, c_new

@@ -9,7 +9,8 @@ from scene_fixtures import CHECKER_SRGB, checker, interior, quad
 from srssis.camera import Camera
 from srssis.scene.gltf import load_gltf
 from srssis.scene.materials import srgb_to_linear
-from srssis.render.sampler import Sampler, estimate_irradiance
+from srssis.render.estimate import estimate_irradiance
+from srssis.render.sampler import Sampler
 from srssis.scene.builders.gltf_builder import GltfBuilder
 from srssis.render.variant import select_variant
 

@@ -112,3 +112,30 @@ def test_pixel_mode_neither_denoises_nor_accumulates(make_sample):
         await session.close()
 
     asyncio.run(scenario())
+
+
+def test_the_sun_option_reaches_every_job_and_a_change_renders_the_view_again(make_sample):
+    """sun: where the directional lights' direct light is computed (srssis.render.sun); the client
+    draws it by default, a pixel stream always has it in its radiance, and a bad value is refused."""
+    async def scenario():
+        service = RecordingService(make_sample)
+        _, session, peer = await _open(service, max_spp=4, jitter=False)
+        assert peer.messages("hello")[0]["sun"] == "client"  # the session default (shared/constants.json sun)
+        peer.on_message(POSE)
+        await _until(lambda: len(peer.messages("frame")) == 1)
+        assert service.jobs[0][0].sun == "client"
+        peer.on_message(_options_message(sun="moon"))
+        assert "sun" in peer.messages("error")[-1]["message"] and session.options.sun == "client"
+        peer.on_message(_options_message(sun="sample"))
+        await _until(lambda: len(peer.messages("frame")) == 2)
+        job, previous = service.jobs[-1]
+        assert job.sun == "sample" and previous is None and session.options.sun == "sample"
+        await session.close()
+        service = RecordingService(make_sample)
+        _, session, peer = await _open(service, mode="pixel", max_spp=4)
+        peer.on_message(POSE)
+        await _until(lambda: len(peer.messages("frame")) == 1)
+        assert service.jobs[0][0].sun == "sample" and peer.messages("hello")[0]["sun"] == "sample"
+        await session.close()
+
+    asyncio.run(scenario())

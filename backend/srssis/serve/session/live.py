@@ -19,6 +19,7 @@ import numpy as np
 
 from srssis.render import denoise as denoising
 from srssis.render import jitter
+from srssis.render import sun as sun_modes
 from srssis.render.accumulate import History
 from srssis.render.sampler import spp_within
 from srssis.render.service import NoWorkers, SampleJob
@@ -96,7 +97,7 @@ class LiveSession:
         self.watchdog.opened()
         o = self.options
         self.peer.send(protocol.hello_message(self.id, o.codec, self.video.encoder.bitrate, o.mode, o.denoise, o.accumulate,
-                                              o.predict))
+                                              o.predict, self._sun))
 
     def receive(self, raw) -> None:
         """One message from the client, as it came off the channel. It never raises (it runs inside
@@ -139,6 +140,11 @@ class LiveSession:
     def _accumulating(self) -> bool:
         """Whether samples accumulate onto the last one (only irradiance does: not pixel mode)."""
         return self.options.accumulate and self.options.framer.streams_irradiance
+
+    @property
+    def _sun(self) -> str:
+        """Where the samples' directional lights are drawn (srssis.render.sun): a pixel stream's are in it."""
+        return self.options.sun if self.options.framer.streams_irradiance else sun_modes.SAMPLE
 
     async def _run(self) -> None:
         loop = asyncio.get_running_loop()
@@ -200,7 +206,7 @@ class LiveSession:
         spp = min(step.spp, spp_within(pixels))
         denoise = self.options.denoise if self.options.framer.streams_irradiance else denoising.OFF
         job = SampleJob(scene_path=self.options.scene_path, camera=step.camera, width=step.width, height=step.height,
-                        spp=spp, seed=self.video.seq, denoise=denoise,
+                        spp=spp, seed=self.video.seq, denoise=denoise, sun=self._sun,
                         footprint=jitter.footprint(self.options.scale) if step.grid else 0.0)
         # a jittered grid's first sample starts clean: reprojected from another grid, it would be blurred
         history = self.history if step.previous is None and self._accumulating and not step.grid else None

@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from srssis import conventions
 from srssis.render import denoise as denoising
+from srssis.render import sun as sun_modes
 from srssis.serve.protocol import OPTION_RANGES, PROTOCOL, bounds
 from srssis.serve.session.framing import FRAMERS
 
@@ -37,11 +38,12 @@ class SessionRequest(BaseModel):
     accumulate: bool = True  # each sample starts from the last one's irradiance, reprojected (srssis.render.accumulate)
     predict: Literal["off", "linear"] = "linear"  # each sample where the camera will be when shown (srssis.predict)
     jitter: bool = True  # a resting view is refined in a cycle of jittered sample grids, each new view jittered (srssis.render.jitter)
+    sun: Literal[tuple(sun_modes.modes())] = sun_modes.settings()["session_default"]  # client: directional lights drawn by the client
 
 
 class SessionOptions(SessionRequest):
     """A session's options: the request's fields and the file its scene name resolved to. The
-    options message changes scale, target_rate, max_spp, denoise, accumulate, predict and jitter (scheduler.py
+    options message changes scale, target_rate, max_spp, denoise, accumulate, predict, jitter and sun (scheduler.py
     CHANGEABLE_OPTIONS); each change is validated again."""
 
     model_config = ConfigDict(validate_assignment=True)

@@ -61,7 +61,7 @@ from srssis.serve.protocol import OptionsMessage, PoseMessage, ShownMessage
 
 MOVING_SPP_RANGE = (1, 64)
 FIRST_SPP = 4  # before the first render has been measured
-CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate", "predict", "jitter")
+CHANGEABLE_OPTIONS = ("scale", "target_rate", "max_spp", "denoise", "accumulate", "predict", "jitter", "sun")
 NO_JITTER = (0.0, 0.0)
 SHOWN_WAIT_S = 2.0  # a grid's frame not shown this long after it went goes again (the page's latency: ~1 s here)...
 SHOWN_WAIT_MAX_S = 10.0  # ... or after twice the longest delay the page took to show one lately, up to this
