@@ -82,6 +82,20 @@ def test_a_jitter_cycle_at_rest_beats_one_sample_at_x4(bench):
     assert abs(by[quality.SRSSIS] - by[quality.NO_HISTORY]) < 0.3, by  # one sample: the history changes little
 
 
+def test_the_client_sun_sharpens_the_courtyards_sunlight(bench):
+    """The courtyard has a sun: its samples without it (srssis.render.sun), the client drawing it with
+    a shadow map, beat the paper's way at every magnification; cornell has no sun and no such rows."""
+    _, results = bench
+    assert not _rows(results, "quality", scene="cornell", method=quality.CLIENT_SUN)
+    for scale in SCALES:
+        by = {r["method"]: r["psnr"] for r in _rows(results, "quality", scene="courtyard", scale=scale)}
+        print(f"courtyard x{scale:g}: srssis {by[quality.SRSSIS]:.2f}, client sun {by[quality.CLIENT_SUN]:.2f}"
+              + (f", jittered {by[quality.JITTERED]:.2f} -> {by[quality.JITTERED_SUN]:.2f}" if quality.JITTERED in by else ""))
+        assert by[quality.CLIENT_SUN] > by[quality.SRSSIS] + 1.0, by  # quick: +2.0 to +5.1 dB measured
+        if quality.JITTERED in by:
+            assert by[quality.JITTERED_SUN] > by[quality.JITTERED], by
+
+
 @pytest.mark.parametrize("scene", ["cornell", "courtyard"])
 def test_streams_and_server_cost_shrink_with_magnification(bench, scene):
     _, results = bench

@@ -210,7 +210,7 @@ def srssis_streams(sampler: Sampler, view: View, poses: list[Camera], scale: flo
     if predicted:  # jittered as a live session jitters each new view (Scheduler._fresh_view_jitter)
         jittered = [p.with_jitter(jitter.offset(k, scale)) for k, p in enumerate(predicted)]
         methods.append((PREDICTED, *SRSSIS_METHODS[ACCUMULATED], jittered, sun_modes.SAMPLE))
-        if sun_modes.directional_lights(sampler.scene):
+        if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:  # a sun the client can draw
             methods.append((PREDICTED_SUN, *SRSSIS_METHODS[ACCUMULATED], jittered, sun_modes.CLIENT))
     for method, denoiser, accumulate, along, sun in methods:
         samples: list[Sample] = []

@@ -232,8 +232,6 @@ class Sampler:
     def _integrator(self, name: str, max_depth: int, sun: str = sun_modes.SAMPLE):
         if name != "radiance":
             return self._integrators[name]
-        if not sun_modes.directional_lights(self.scene):  # no sun to leave out: the same paths either way
-            sun = sun_modes.SAMPLE
         return self.integrator(sun_modes.radiance_spec(max_depth, sun))
 
     def integrator(self, spec: dict):
@@ -309,11 +307,10 @@ class Sampler:
         """A sample of `camera` at width × height. Its camera is the one it was rendered with:
         aspect width / height, near and far snapped (srssis.render.shapes). `footprint`: texels its
         texels' paths spread over around their centres (centred.footprint_buffers; 0: none). `sun`:
-        "client" leaves the directional lights' direct light at the first hit out (srssis.render.sun)."""
+        "client" leaves the directional lights' direct light at the first hit out (srssis.render.sun)
+        where the scene has one the client can draw (the sample's `sun` says what it is)."""
         centred.check_footprint(footprint)
-        sun_modes.check_mode(sun)
-        if sun == sun_modes.CLIENT:
-            sun_modes.check_drawable(self.scene)
+        sun = sun_modes.effective(self.scene, sun)
         check_resolution(width, height, spp)
         max_depth = self.max_depth if max_depth is None else check_max_depth(max_depth)
         view = shape(camera, width, height)

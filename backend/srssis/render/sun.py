@@ -49,11 +49,12 @@ def directional_lights(scene) -> list:
     return [light for light in scene.lights if light.kind == "directional"]
 
 
-def check_drawable(scene) -> None:
-    """Raises SrssisError where the client could not draw all of the scene's directional lights."""
-    n, most = len(directional_lights(scene)), int(settings()["max_lights"])
-    if n > most:
-        raise SrssisError(f"the client draws at most {most} directional light(s) (the scene has {n}): use sun = {SAMPLE!r}")
+def effective(scene, mode: str) -> str:
+    """What a sample of `scene` asked for `mode` is: CLIENT only where the scene has a directional
+    light and the client can draw all of them (at most max_lights), else SAMPLE, its sun in it."""
+    check_mode(mode)
+    n = len(directional_lights(scene))
+    return CLIENT if mode == CLIENT and 0 < n <= int(settings()["max_lights"]) else SAMPLE
 
 
 def _make_class(mi):
@@ -150,5 +151,5 @@ def direct_sun(scene, mi_scene, position: np.ndarray, normal: np.ndarray, hit: n
     return total.astype(np.float32)
 
 
-__all__ = ["CLIENT", "INTEGRATOR", "SAMPLE", "check_drawable", "check_mode", "direct_sun", "directional_lights", "modes",
+__all__ = ["CLIENT", "INTEGRATOR", "SAMPLE", "check_mode", "effective", "direct_sun", "directional_lights", "modes",
            "radiance_spec", "register", "settings", "visibility"]

@@ -83,11 +83,15 @@ def test_in_a_sunlit_courtyard_sample_minus_sunless_sample_is_the_direct_sun_on_
     assert step(without.irradiance) < 0.6 * step(full.irradiance)
 
 
-def test_the_client_draws_at_most_max_lights_suns(tmp_path):
-    sampler = Sampler(_sunlit(tmp_path, extra_sun=True))
-    with pytest.raises(SrssisError, match="directional light"):
-        sampler.render(CAMERA, 8, 8, 1, sun=sun.CLIENT)
-    assert sampler.render(CAMERA, 8, 8, 1).sun == sun.SAMPLE  # the paper's way draws any number
+def test_a_scene_the_client_cannot_draw_the_sun_of_keeps_it_in_its_samples(tmp_path):
+    """Two suns (max_lights 1), or none: sun = "client" renders the paper's sample and says so."""
+    two = Sampler(_sunlit(tmp_path, extra_sun=True))
+    assert two.render(CAMERA, 8, 8, 1, sun=sun.CLIENT).sun == sun.SAMPLE
+    none = Sampler(registry.resolve("cornell"))
+    cam = load_gltf(registry.resolve("cornell")).poses["default"]
+    a, b = (none.render(cam, 8, 8, 4, seed=1, sun=mode) for mode in (sun.SAMPLE, sun.CLIENT))
+    assert b.sun == sun.SAMPLE and np.array_equal(a.radiance, b.radiance)  # the very same paths
+    assert sun.effective(load_gltf(_sunlit(tmp_path)), sun.CLIENT) == sun.CLIENT
 
 
 def test_a_job_names_a_known_sun_mode(tmp_path):
