@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 from srssis.bench import client_cost, flicker, live, outer, quality
-from srssis.bench.rows import (NATIVE_EQUAL_TIME_DENOISED, IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, SERVER_ACCUMULATE,
+from srssis.bench.rows import (ACCUMULATED_SUN, NATIVE_EQUAL_TIME_DENOISED, IRRADIANCE_ACCUMULATED, IRRADIANCE_ACCUMULATED_SUN, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, SERVER_ACCUMULATE,
                                SERVER_DENOISE, SERVER_NATIVE, SERVER_PROBE_DENOISE, SERVER_SAMPLE)
 
 from srssis.paths import ROOT
@@ -165,6 +165,21 @@ def test_streams_and_server_cost_of_every_live_variant(bench, scene):
             assert r["ms_per_frame"] > 0 and r["ratio_to_sample"] > 0
     (probe,) = _rows(results, "server", scene=scene, method=SERVER_PROBE_DENOISE)
     assert (probe["width"], probe["height"]) == (150, 150) and probe["ratio_to_sample"] > 0
+
+
+def test_the_live_rows_of_the_courtyard_have_the_client_sun_too(bench):
+    """Table 1 at the live spp and Table 4 carry denoised + accumulated with the client's sun where
+    the scene has a sun (the courtyard), and it beats the same without at every magnification."""
+    _, results = bench
+    assert not _rows(results, "bandwidth", scene="cornell", method=IRRADIANCE_ACCUMULATED_SUN)
+    for scale in SCALES:
+        by = {r["method"]: r["psnr"] for r in _rows(results, "live_quality", scene="courtyard", scale=scale)}
+        kbit = {m: _rows(results, "bandwidth", scene="courtyard", method=m, scale=scale, interpolation=False)[0]["bytes_per_s"] * 8e-3
+                for m in (IRRADIANCE_ACCUMULATED, IRRADIANCE_ACCUMULATED_SUN)}
+        print(f"courtyard x{scale:g} live: d + a {by[quality.ACCUMULATED]:.2f}, client sun {by[ACCUMULATED_SUN]:.2f} dB; "
+              f"{kbit[IRRADIANCE_ACCUMULATED]:.0f} -> {kbit[IRRADIANCE_ACCUMULATED_SUN]:.0f} kbit/s")
+        assert by[ACCUMULATED_SUN] > by[quality.ACCUMULATED], by
+        assert kbit[IRRADIANCE_ACCUMULATED_SUN] > 0
 
 
 def test_outer_filter_table_covers_every_move_and_config(bench):

@@ -11,6 +11,8 @@ bench's seed):
   −3, −2, −1 × STEP_M = 0.125 m: 0.5 m/s at 4 samples/s; seeds seed + 3, + 2, + 1), each
   accumulated onto the last one's History by the server's own LocalRenderer, then this very sample
   accumulated onto them (srssis.render.accumulate) and denoised;
+- srssis denoised + accumulated, client sun (scenes with a sun the client draws): the same, every
+  sample without its sun's direct light (srssis.render.sun), which the client draws;
 - native at equal server time: full-resolution radiance (jittered) at equal_time_spp, the spp
   that spends the srssis sample's path samples (pixels × spp on the same renderer, the proxy for
   equal render time), at least 1; both renders' times are measured (warm) and kept in the rows;
@@ -32,9 +34,10 @@ import numpy as np
 from srssis.bench.outer import translated
 from srssis.bench.quality import (ACCUMULATED, DENOISED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME, SRSSIS, Case, View,
                                   denoised, show_samples, streamed_radiance, streamed_sample)
-from srssis.bench.rows import NATIVE_EQUAL_TIME_DENOISED
+from srssis.bench.rows import ACCUMULATED_SUN, NATIVE_EQUAL_TIME_DENOISED
 from srssis.camera import Camera
 from srssis.render import denoise
+from srssis.render import sun as sun_modes
 from srssis.render.accumulate import History, reproject
 from srssis.render.jobs import SampleJob
 from srssis.render.sampler import Sample, Sampler
@@ -99,14 +102,14 @@ def denoised_radiance(sample: Sample) -> tuple[np.ndarray, float]:
 
 
 def approach_history(sampler: Sampler, camera: Camera, width: int, height: int, spp: int, seed: int,
-                     steps: int = APPROACH, step_m: float = STEP_M) -> History | None:
+                     steps: int = APPROACH, step_m: float = STEP_M, sun: str = sun_modes.SAMPLE) -> History | None:
     """What a live session holds on arriving at `camera` (see the module's docstring): the History
     of `steps` samples at poses sideways of it, −steps … −1 × step_m, each accumulated onto the last
     by the server's LocalRenderer (not denoised: the history is the accumulated irradiance)."""
     renderer = LocalRenderer(max_scenes=1, sampler_factory=lambda _: sampler)
     history = None
     for k in range(steps, 0, -1):
-        job = SampleJob(str(sampler.scene.path), translated(camera, -k * step_m, 0.0), width, height, spp, seed + k)
+        job = SampleJob(str(sampler.scene.path), translated(camera, -k * step_m, 0.0), width, height, spp, seed + k, sun=sun)
         history = History.of(renderer.sample(job, history=history))
     return history
 
@@ -136,6 +139,10 @@ def magnified_live_case(page, sampler: Sampler, view: View, scale: float, spp: i
     page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": scale, "msaa": True})
     for method, sample in ((SRSSIS, raw), (DENOISED, denoised(raw)), (ACCUMULATED, accumulated(raw, history))):
         _show(page, view, case, method, sample, codec_name)
+    if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:
+        sunless = sampler.render(camera, w, h, spp, seed, sun=sun_modes.CLIENT)
+        before = approach_history(sampler, camera, w, h, spp, seed, sun=sun_modes.CLIENT)
+        _show(page, view, case, ACCUMULATED_SUN, accumulated(sunless, before), codec_name)
     equal = equal_time_spp(w * h, view.width * view.height, spp)
     if equal not in natives:
         full = timed_render(sampler.texel_centred(False), view.aspect_camera, view.width, view.height, equal, seed)

@@ -24,6 +24,8 @@ NATIVE_EQUAL_TIME_DENOISED = "native at equal server time, denoised"
 # the live variants in Tables 4 and 5 (srssis.bench.stream_cost): the streams, and the server's steps
 IRRADIANCE_DENOISED = "srssis irradiance, denoised"
 IRRADIANCE_ACCUMULATED = "srssis irradiance, denoised + accumulated"
+IRRADIANCE_ACCUMULATED_SUN = f"{IRRADIANCE_ACCUMULATED}, client sun"  # its samples without their sun (srssis.render.sun)
+ACCUMULATED_SUN = f"{ACCUMULATED}, client sun"  # Table 1 at the live spp, the same
 SERVER_DENOISE = "OIDN denoiser"
 SERVER_ACCUMULATE = "accumulation (reproject + blend)"
 SERVER_NATIVE_DENOISE = "native radiance OIDN (albedo + normal)"

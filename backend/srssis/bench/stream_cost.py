@@ -5,6 +5,8 @@ settings, over a scene's camera path; and the milliseconds each sample frame too
 The samples are live ones (the live spp, one seed per display frame), streamed three ways:
 - raw (IRRADIANCE_STREAM): as sampled;
 - denoised (IRRADIANCE_DENOISED): each sample's irradiance through the server's OIDN stage;
+- denoised + accumulated, client sun (IRRADIANCE_ACCUMULATED_SUN; scenes with a sun the client
+  draws): the same from samples without their sun's direct light (srssis.render.sun);
 - denoised + accumulated (IRRADIANCE_ACCUMULATED): each sample accumulated onto the previous one's
   History along the path, as a live session does, then denoised (with interpolation, the chain is
   of the samples actually sent, one display frame in interpolated + 1).
@@ -27,11 +29,12 @@ import numpy as np
 from srssis.bench.live import denoised_radiance
 from srssis.bench.quality import denoised
 from srssis.render import denoise
+from srssis.render import sun as sun_modes
 from srssis.render.accumulate import History, reproject
 from srssis.stream.display import to_display
 from srssis.stream.sample_io import encode_sample
 from srssis.render.sampler import Sample, Sampler
-from srssis.bench.rows import (IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, NATIVE_STREAM,
+from srssis.bench.rows import (IRRADIANCE_ACCUMULATED, IRRADIANCE_ACCUMULATED_SUN, IRRADIANCE_DENOISED, IRRADIANCE_STREAM, NATIVE_STREAM,
                                SERVER_ACCUMULATE, SERVER_DENOISE, SERVER_NATIVE, SERVER_NATIVE_DENOISE, SERVER_PROBE_DENOISE,
                                SERVER_PROBE_SAMPLE, SERVER_SAMPLE, BandwidthRow, ServerRow)
 from srssis.bench.video import transmit, transmit_irradiance
@@ -125,6 +128,9 @@ def measure(sampler: Sampler, cameras, width: int, height: int, scales, spp: int
         chain, chain_ms = chained(samples)
         streams = {IRRADIANCE_STREAM: (samples, samples[::every]), IRRADIANCE_DENOISED: (clean, clean[::every]),
                    IRRADIANCE_ACCUMULATED: (chain, chained(samples[::every])[0])}
+        if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:
+            sunless = [sampler.render(c.with_aspect(w / h), w, h, spp, seed=k, sun=sun_modes.CLIENT) for k, c in enumerate(cameras)]
+            streams[IRRADIANCE_ACCUMULATED_SUN] = (chained(sunless)[0], chained(sunless[::every])[0])
         for method, (each, sent) in streams.items():
             for interp, frames, rate in ((False, each, fps), (True, sent, fps / every)):
                 bandwidth.append(_bandwidth(method, scale, interp, [encode_sample(s)[0] for s in frames], rate, codec, spp,

@@ -33,6 +33,7 @@ from concurrent.futures import Future, InvalidStateError
 from pathlib import Path
 from typing import Callable, Protocol
 
+from srssis.render import sun as sun_modes
 from srssis.render.accumulate import History, reproject
 from srssis.render.jobs import (ClientBusy, NoWorkers, RenderCancelled, RenderTimeout, SampleJob, SampleRequest,
                                 ServiceBusy, StillRequest, limits)
@@ -111,7 +112,7 @@ class LocalRenderer:
                 sample.prior = reproject(history, sample.camera, sample.position, sample.normal, sample.valid)
         elif (previous.camera != sample_camera(job.camera, job.width, job.height)
                 or (previous.width, previous.height, previous.max_depth, previous.footprint, previous.sun)
-                != (job.width, job.height, job.max_depth, job.footprint, job.sun)):
+                != (job.width, job.height, job.max_depth, job.footprint, sun_modes.effective(sampler.scene, job.sun))):
             raise ValueError("a sample is refined only by a job for its own view (camera, size, max_depth, footprint, sun)")
         else:
             sample = sampler.refine(previous, job.spp)  # keeps previous's prior: at rest, the exact progressive average

@@ -109,3 +109,14 @@ def test_a_history_of_the_other_sun_mode_is_not_reprojected(tmp_path):
     other = renderer.sample(SampleJob(path, CAMERA, 16, 12, 4, seed=2, sun=sun.CLIENT), history=History.of(first))
     assert same.prior is not None and same.history_spp > 4
     assert other.prior is None and other.history_spp == pytest.approx(4)
+
+
+def test_a_sample_asked_for_without_a_sun_it_does_not_have_is_refined_like_any_other():
+    """cornell has no sun: sun = "client" gives a "sample" sample, and the next pass of the same job
+    refines it (a live session's default is "client")."""
+    path = str(registry.resolve("cornell"))
+    cam = load_gltf(path).poses["default"]
+    renderer = LocalRenderer()
+    first = renderer.sample(SampleJob(path, cam, 12, 12, 4, seed=1, sun=sun.CLIENT))
+    more = renderer.sample(SampleJob(path, cam, 12, 12, 4, seed=1, sun=sun.CLIENT), previous=first)
+    assert first.sun == sun.SAMPLE and more.spp == 8 and more.passes == 2

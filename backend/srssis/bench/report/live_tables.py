@@ -11,12 +11,13 @@ from typing import Any
 from srssis.bench.report.markdown import (MISSING, Row, Section, best_of, captioned_table, finite_mean, fmt, fmt_scale,
                                           fmt_signed, group_by, is_missing, rows_of, unique)
 from srssis.bench.report.quality_table import quality_parts
-from srssis.bench.rows import (ACCUMULATED, DENOISED, IRRADIANCE_ACCUMULATED, IRRADIANCE_DENOISED, IRRADIANCE_STREAM,
+from srssis.bench.rows import (ACCUMULATED, DENOISED, IRRADIANCE_ACCUMULATED, IRRADIANCE_ACCUMULATED_SUN, IRRADIANCE_DENOISED, IRRADIANCE_STREAM,
                                JITTERED, NATIVE, NATIVE_DENOISED, NATIVE_EQUAL_TIME, NATIVE_STREAM, SERVER_ACCUMULATE, SERVER_DENOISE, SERVER_NATIVE,
                                SERVER_NATIVE_DENOISE, SERVER_PROBE_DENOISE, SERVER_PROBE_SAMPLE, SERVER_SAMPLE, SRSSIS,
                                BandwidthRow, FlickerRow, QualityRow)
 
-VARIANTS = {IRRADIANCE_STREAM: "raw", IRRADIANCE_DENOISED: "denoised", IRRADIANCE_ACCUMULATED: "denoised + accumulated"}
+VARIANTS = {IRRADIANCE_STREAM: "raw", IRRADIANCE_DENOISED: "denoised", IRRADIANCE_ACCUMULATED: "denoised + accumulated",
+            IRRADIANCE_ACCUMULATED_SUN: "denoised + accumulated, client sun"}
 
 
 def live_spp(results: Mapping, rows: list[Row]) -> Any:
@@ -144,7 +145,7 @@ def live_streams_parts(rows: list[BandwidthRow], results: Mapping) -> list[str]:
                              fmt(off.get("ratio_to_native"), 3), fmt(on.get("ratio_to_native"), 3),
                              _kbit(off.get("capped_bytes_per_s")), _kbit(on.get("capped_bytes_per_s")), _clipped(off, on),
                              ms[0], ms[1] if method != IRRADIANCE_STREAM else MISSING,
-                             ms[2] if method == IRRADIANCE_ACCUMULATED else MISSING])
+                             ms[2] if method in (IRRADIANCE_ACCUMULATED, IRRADIANCE_ACCUMULATED_SUN) else MISSING])
     probes = [f"{scene}: render {_server_ms(server, scene, SERVER_PROBE_SAMPLE, None)} ms, denoiser "
               f"{_server_ms(server, scene, SERVER_PROBE_DENOISE, None)} (ms, its share of the render)"
               for scene in unique(r.get("scene") for r in server if r.get("method") == SERVER_PROBE_SAMPLE)]
