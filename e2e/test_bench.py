@@ -207,7 +207,8 @@ def test_a_view_that_rested_before_the_move_keeps_what_its_jitter_cycle_gathered
 def test_client_cost_and_latency_are_measured(bench, scene):
     _, results = bench
     client = _rows(results, "client", scene=scene)
-    assert len(client) == len(client_cost.DEFAULT_METHODS) and all(r["ms_per_frame"] > 0 for r in client)
+    sunless = {"cornell": 1, "courtyard": 0}[scene]  # srssis_no_sun only where a sun is left to the client
+    assert len(client) == len(client_cost.DEFAULT_METHODS) - sunless and all(r["ms_per_frame"] > 0 for r in client)
     (lat,) = _rows(results, "latency", scene=scene)
     assert lat["count"] >= 2 and 0 < lat["median_ms"] < 30_000 and lat["predicted_ms"] > 0
 

@@ -35,7 +35,7 @@ def bench(browser, server):
 
 def test_rows_are_one_runs_timings(bench):
     rows = bench["rows"]
-    assert list(rows) == [METHODS[m] for m in DEFAULT_METHODS]
+    assert list(rows) == [METHODS[m] for m in DEFAULT_METHODS if m != "srssis_no_sun"]  # the scene has no sun to leave out
     for r in rows.values():
         assert (r["scene"], r["width"], r["height"], r["frames"]) == (SCENE, W, H, 12)
         assert math.isfinite(r["ms_per_frame"]) and r["ms_per_frame"] > 0

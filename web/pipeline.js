@@ -122,10 +122,11 @@ class Pipeline {
     return frame;
   }
 
-  // The SR pass told of the two latest samples; the client's sun on where the newer left it out.
-  setSamples() {
+  // The SR pass told of the two latest samples; the client's sun on where the newer left it out
+  // (and `sun` allows it: the client-cost bench's frame without it).
+  setSamples(sun = true) {
     const newer = this.samples.newer;
-    this.sunPass.setEnabled(newer?.meta.sun === 'client');
+    this.sunPass.setEnabled(sun && newer?.meta.sun === 'client');
     if (this.sunPass.uniforms.sunOn.value) this.sunPass.render(this.renderer);
     this.srPass.setSamples(this.samples.older, newer, this.packPass.texture);
   }
@@ -144,11 +145,11 @@ class Pipeline {
   // at 600² here, the display transform or not, as much as a 210² cornell SR pass; such a frame
   // takes no sample into the history, whose update costs a full-resolution pass over the scene and
   // its filter: the first whole frame takes the newest in.
-  drawFinal({ camera, view = 'final', alpha = 1, reference = null, renderScale = 1 }) {
+  drawFinal({ camera, view = 'final', alpha = 1, reference = null, renderScale = 1, sun = true }) {
     const [output, present, viewGain] = VIEWS[view] || VIEWS.final;
     const gain = viewGain === 'auto' ? this.autoGain() : viewGain;
     this.srPass.setAlpha(alpha);
-    this.setSamples(); // the store may have been cleared
+    this.setSamples(sun); // the store may have been cleared
     if (renderScale === 1) this.updateHistory(camera);
     const target = this.srPass.targetAt(renderScale);
     const colour = this.srPass.render(this.renderer, camera, output, target);

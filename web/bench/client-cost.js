@@ -43,6 +43,7 @@ export const METHODS = {
   srssis_forward: 'srssis (SR + present), every MSAA fragment shaded',
   srssis_centres: 'srssis (SR + present), shaded at pixel centres, MSAA resolved from them',
   srssis_no_history: 'srssis (SR + present), display history not read',
+  srssis_no_sun: 'srssis (SR + present), the client sun off',
   history_update: 'history update pass (once per sample)',
   unlit: 'unlit albedo forward',
   standard: 'three.js MeshStandardMaterial, 8 shadowed lights',
@@ -62,6 +63,7 @@ class Bench {
   constructor(renderer, constants, shaders, sceneName, loaded, { shadowMapSize = 512 } = {}) {
     Object.assign(this, { renderer, sceneName, loaded, shadowMapSize });
     this.defaultMethods = constants.client_cost.default_methods; // shared/constants.json, as the bench's
+    this.sunMode = constants.sun.session_default; // the samples' sun, as a live session's
     this.pipeline = createPipeline({ renderer, scene: loaded, shaders, constants }); // the SRSSIS client, as the app's
     this.samples = this.pipeline.samples;
     this.baselines = new Baselines(loaded.gltf.scene, { shadowMapSize, background: this.pipeline.background });
@@ -99,7 +101,9 @@ class Bench {
     const [w, h] = sampleSize(this.config.width, this.config.height, this.config.scale);
     const state = { ...cameraState(this.camera), aspect: w / h };
     const messages = [];
-    for (const seed of seeds) messages.push(await this.source.request(state, w, h, { spp, seed }));
+    // sun: as a live session's (the client draws it where the scene has one the client can draw)
+    const sun = this.sunMode;
+    for (const seed of seeds) messages.push(await this.source.request(state, w, h, { spp, seed, sun }));
     return this.loadSamples(messages);
   }
 
@@ -124,7 +128,7 @@ class Bench {
     const history = this.pipeline.historyPass.uniforms.historyOn;
     const on = history.value;
     if (method === 'srssis_no_history') history.value = false; // a uniform: no new program
-    this.pipeline.drawFinal({ camera: this.camera, alpha: this.alpha }); // view 'final', no live session
+    this.pipeline.drawFinal({ camera: this.camera, alpha: this.alpha, sun: method !== 'srssis_no_sun' }); // view 'final', no live session
     history.value = on;
     sr.centres = centres;
   }
@@ -136,6 +140,9 @@ class Bench {
   }
 
   async measure({ frames = 20, rounds = 3, warmup = 3, methods = this.defaultMethods } = {}) {
+    // the frame without the client's sun only where it has one to draw (elsewhere it is srssis's)
+    const sunOn = this.samples.newer?.meta.sun === 'client' && this.pipeline.sunPass.available;
+    methods = methods.filter((m) => m !== 'srssis_no_sun' || sunOn);
     const timed = await timeMethods(this.renderer, (m) => this.draw(m), { methods, frames, rounds, warmup });
     const { width, height, scale } = this.config;
     const { lights, box } = this.baselines.standard;

@@ -7,11 +7,12 @@ export class StillSampleSource {
     this.sceneName = sceneName;
   }
 
-  async request(cameraState, width, height, { spp = 16, seed = 0 } = {}) {
+  // sun: 'client' or 'sample' (the server's default for stills when not given)
+  async request(cameraState, width, height, { spp = 16, seed = 0, sun } = {}) {
     const response = await fetch('/api/sample', {
       method: 'POST',
       headers: { 'Content-Type': 'application/json', ...operatorHeaders() },
-      body: JSON.stringify({ scene: this.sceneName, camera: cameraState, width, height, spp, seed }),
+      body: JSON.stringify({ scene: this.sceneName, camera: cameraState, width, height, spp, seed, ...(sun && { sun }) }),
     });
     if (!response.ok) throw await refusal(response, 'sample');
     return response.json();

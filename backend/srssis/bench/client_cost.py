@@ -20,6 +20,7 @@ METHODS = {
     "srssis_forward": "srssis (SR + present), every MSAA fragment shaded",
     "srssis_centres": "srssis (SR + present), shaded at pixel centres, MSAA resolved from them",
     "srssis_no_history": "srssis (SR + present), display history not read",
+    "srssis_no_sun": "srssis (SR + present), the client sun off",
     "history_update": "history update pass (once per sample)",
     "unlit": "unlit albedo forward",
     "standard": "three.js MeshStandardMaterial, 8 shadowed lights",
