@@ -5,7 +5,9 @@ the shader to 1/255, on the client's own G-buffer).
 
 After the translations (RESTED_MOVES) the table also judges a view that rested where the sample
 was taken, the display there while the jitter cycle of a resting live session came (history on),
-and then moved to the present camera in one step: the display history's gain across a move."""
+and then moved to the present camera in one step: the display history's gain across a move.
+In a scene with a sun the client draws, SUN_CONFIG is the first configuration with samples that
+leave the sun to the client (srssis.render.sun)."""
 
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from srssis.camera import Camera
+from srssis.render import sun as sun_modes
 from srssis.bench.metrics import mse, psnr, psnr_from_mse
 from srssis.bench.rows import OuterRow
 from srssis.twin.superres import OUTER, Params, filter_sample, seen_by_sample
@@ -24,6 +27,15 @@ from srssis.bench.quality import (View, adequate_reference, jitter_cycle, open_v
 SAMPLE_SCALE = 2  # the sample has half the present resolution, as in the paper
 PRESENT_FOV = 60.0
 CONFIGS = {"sample 90°, present 60°": 90.0, "equal FOV 60°": 60.0}  # config → sample FOV
+SUN_CONFIG = "sample 90°, present 60°, client sun"  # scenes with a sun the client draws: the first, without its sun
+
+
+def configs_of(sampler) -> dict[str, tuple[float, str]]:
+    """config → (sample FOV, sun mode) for this scene."""
+    configs = {name: (fov, sun_modes.SAMPLE) for name, fov in CONFIGS.items()}
+    if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:
+        configs[SUN_CONFIG] = (next(iter(CONFIGS.values())), sun_modes.CLIENT)
+    return configs
 
 
 def translated(camera: Camera, right: float, back: float) -> Camera:
@@ -96,14 +108,14 @@ def measure(page, server: str, sampler, view: View, spp: int, seed: int, codec_n
     page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": SAMPLE_SCALE, "msaa": True, "outer": True})
     for move, sample_pose in MOVES.items():
         images, masks = {}, {}
-        for config, sample_fov in CONFIGS.items():
+        for config, (sample_fov, sun) in configs_of(sampler).items():
             camera = sample_pose(present.camera).model_copy(update={"fov": sample_fov}).with_aspect(w / h)
-            sample = render_sample(sampler, view, camera, w, h, spp, seed)
+            sample = render_sample(sampler, view, camera, w, h, spp, seed, sun=sun)
             message, received, mapping, _ = streamed_sample(sample, view.scene, codec_name)
             images[(config, True)] = show_samples(page, view.scene, [message], outer=True)
             images[(config, False)] = redraw(page, outer=False)
             masks[config] = masks_of(page, sample, received, mapping, params)
-            if move in RESTED_MOVES:
+            if move in RESTED_MOVES and sun == sun_modes.SAMPLE:
                 rested = RESTED.format(config=config)
                 images[(rested, True)], last = rested_then_moved(page, sampler, view, sample_pose(present.camera),
                                                                  present.camera, camera, w, h, spp, seed, codec_name)
