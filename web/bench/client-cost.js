@@ -101,9 +101,7 @@ class Bench {
     const [w, h] = sampleSize(this.config.width, this.config.height, this.config.scale);
     const state = { ...cameraState(this.camera), aspect: w / h };
     const messages = [];
-    // sun: as a live session's (the client draws it where the scene has one the client can draw)
-    const sun = this.sunMode;
-    for (const seed of seeds) messages.push(await this.source.request(state, w, h, { spp, seed, sun }));
+    for (const seed of seeds) messages.push(await this.source.request(state, w, h, { spp, seed, sun: this.sunMode }));
     return this.loadSamples(messages);
   }
 

@@ -139,7 +139,7 @@ def magnified_live_case(page, sampler: Sampler, view: View, scale: float, spp: i
     page.evaluate("(o) => window.srssis.setOptions(o)", {"scale": scale, "msaa": True})
     for method, sample in ((SRSSIS, raw), (DENOISED, denoised(raw)), (ACCUMULATED, accumulated(raw, history))):
         _show(page, view, case, method, sample, codec_name)
-    if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:
+    if sun_modes.client_draws(sampler.scene):
         sunless = sampler.render(camera, w, h, spp, seed, sun=sun_modes.CLIENT)
         before = approach_history(sampler, camera, w, h, spp, seed, sun=sun_modes.CLIENT)
         _show(page, view, case, ACCUMULATED_SUN, accumulated(sunless, before), codec_name)

@@ -210,7 +210,7 @@ def srssis_streams(sampler: Sampler, view: View, poses: list[Camera], scale: flo
     if predicted:  # jittered as a live session jitters each new view (Scheduler._fresh_view_jitter)
         jittered = [p.with_jitter(jitter.offset(k, scale)) for k, p in enumerate(predicted)]
         methods.append((PREDICTED, *SRSSIS_METHODS[ACCUMULATED], jittered, sun_modes.SAMPLE))
-        if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:  # a sun the client can draw
+        if sun_modes.client_draws(sampler.scene):  # a sun the client can draw
             methods.append((PREDICTED_SUN, *SRSSIS_METHODS[ACCUMULATED], jittered, sun_modes.CLIENT))
     for method, denoiser, accumulate, along, sun in methods:
         samples: list[Sample] = []
@@ -283,7 +283,7 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
         for stream, method in with_history.items():
             if stream in streams[scale]:
                 replayed[method, scale] = history_images(page, cameras, view, shown, streams[scale][stream][1], rate, latency, fps)
-    keys = [(m, s) for s in scales for m in [*streams[s], *(h for p, h in with_history.items() if p in streams[s])]] + [(PIXEL, 1.0)]
+    keys = [(m, s) for s in scales for m in [*streams[s], *(h for (h, sc) in replayed if sc == s)]] + [(PIXEL, 1.0)]
     tallies = {key: Tally.empty() for key in keys}
     refs, grids = [], []
     for s in shown:
@@ -300,9 +300,10 @@ def measure(page, sampler: Sampler, view: View, cameras: list[Camera], scales: l
                 buffers = view_buffers(page)  # the display's G-buffer at this pose (any scale's)
             masks[RAW, scale] = shown_masks(buffers, streams[scale][RAW][0], s)
             masks[PREDICTED, scale] = shown_masks(buffers, streams[scale][PREDICTED][0], s)
-            for stream, method in with_history.items():
-                if stream in streams[scale]:
-                    masks[stream, scale] = masks[PREDICTED, scale]  # the same poses
+            if PREDICTED_SUN in streams[scale]:
+                masks[PREDICTED_SUN, scale] = masks[PREDICTED, scale]  # the same poses
+            for method, sc in replayed:
+                if sc == scale:
                     images[method, scale], masks[method, scale] = replayed[method, scale][s.frame], masks[PREDICTED, scale]
         images[PIXEL, 1.0] = native_images[s.newer]
         masks[PIXEL, 1.0] = (*seen_masks(buffers, geometry_frame(natives[s.newer])), None)  # it shows one frame

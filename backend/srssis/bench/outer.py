@@ -33,7 +33,7 @@ SUN_CONFIG = "sample 90°, present 60°, client sun"  # scenes with a sun the cl
 def configs_of(sampler) -> dict[str, tuple[float, str]]:
     """config → (sample FOV, sun mode) for this scene."""
     configs = {name: (fov, sun_modes.SAMPLE) for name, fov in CONFIGS.items()}
-    if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:
+    if sun_modes.client_draws(sampler.scene):
         configs[SUN_CONFIG] = (next(iter(CONFIGS.values())), sun_modes.CLIENT)
     return configs
 

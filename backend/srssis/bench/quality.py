@@ -208,7 +208,7 @@ def magnified_case(page, sampler: Sampler, view: View, scale: float, spp: int, s
     case.bytes_per_frame.update({SRSSIS: size, NO_MSAA: size, BILINEAR: size, NO_HISTORY: size})
     if scale in JITTERED_SCALES:
         case.images[JITTERED], case.bytes_per_frame[JITTERED] = jittered_case(page, sampler, view, camera, w, h, scale, spp, seed, codec_name)
-    if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:  # the same, the sun drawn by the client
+    if sun_modes.client_draws(sampler.scene):  # the same, the sun drawn by the client
         without = render_sample(sampler, view, camera, w, h, spp, seed, sun=sun_modes.CLIENT)
         message, _, _, case.bytes_per_frame[CLIENT_SUN] = streamed_sample(without, view.scene, codec_name)
         case.images[CLIENT_SUN] = show_samples(page, view.scene, [message], msaa=True)

@@ -128,7 +128,7 @@ def measure(sampler: Sampler, cameras, width: int, height: int, scales, spp: int
         chain, chain_ms = chained(samples)
         streams = {IRRADIANCE_STREAM: (samples, samples[::every]), IRRADIANCE_DENOISED: (clean, clean[::every]),
                    IRRADIANCE_ACCUMULATED: (chain, chained(samples[::every])[0])}
-        if sun_modes.effective(sampler.scene, sun_modes.CLIENT) == sun_modes.CLIENT:
+        if sun_modes.client_draws(sampler.scene):
             sunless = [sampler.render(c.with_aspect(w / h), w, h, spp, seed=k, sun=sun_modes.CLIENT) for k, c in enumerate(cameras)]
             streams[IRRADIANCE_ACCUMULATED_SUN] = (chained(sunless)[0], chained(sunless[::every])[0])
         for method, (each, sent) in streams.items():

@@ -260,7 +260,7 @@ class Sampler:
     def _render(self, name: str, view: Shape, spp: int, seed: int, max_depth: int = DEFAULT_MAX_DEPTH,
                 sun: str = sun_modes.SAMPLE) -> np.ndarray:
         """One buffer of a jittered pass (Mitsuba's film: paths spread over each texel)."""
-        key = f"{name}/{max_depth}" + ("" if sun == sun_modes.SAMPLE or name != "radiance" else f"/sun-{sun}")
+        key = f"{name}/{max_depth}" + (sun_modes.kernel_tag(sun) if name == "radiance" else "")
         return self._run(self._integrator(name, max_depth, sun), key, view, spp, seed)
 
     def _gbuffer(self, view: Shape, seed: int):
@@ -294,7 +294,7 @@ class Sampler:
         centred_rays = self.texel_centre and not self.variant.startswith("scalar")  # scalar: no vectorised rays
         if (view.camera.jittered or footprint > 0) and not centred_rays:
             raise ValueError("a jittered sample or a footprint needs texel-centred rays (irradiance.texel_centre) and a vectorised variant")
-        tag = f"radiance/{max_depth}" + ("" if sun == sun_modes.SAMPLE else f"/sun-{sun}")
+        tag = f"radiance/{max_depth}" + sun_modes.kernel_tag(sun)
         if centred_rays:
             return centred.render_pass(self._mi_scene, self._sensor(view), view, spp, seed, self._integrator("radiance", max_depth, sun),
                                        self._integrators["emission"], self._integrators["albedo"], owner=id(self),
@@ -348,6 +348,7 @@ class Sampler:
         render of it), is continued instead of begun anew: the result is bit-identical. `on_pass`
         sees the sample after every pass (to checkpoint it), then `progress` the spp count."""
         check_resolution(width, height, spp)
+        sun = sun_modes.effective(self.scene, sun)  # what its passes are, and what a start must be
         plan = progressive_plan(width, height, spp)
         sample = start
         if sample is None:

@@ -49,12 +49,21 @@ def directional_lights(scene) -> list:
     return [light for light in scene.lights if light.kind == "directional"]
 
 
+def client_draws(scene) -> bool:
+    """Whether the scene has a directional light and the client can draw all of them (max_lights)."""
+    return 0 < len(directional_lights(scene)) <= int(settings()["max_lights"])
+
+
 def effective(scene, mode: str) -> str:
-    """What a sample of `scene` asked for `mode` is: CLIENT only where the scene has a directional
-    light and the client can draw all of them (at most max_lights), else SAMPLE, its sun in it."""
+    """What a sample of `scene` asked for `mode` is: CLIENT only where the client draws the
+    scene's sun (client_draws), else SAMPLE, its sun in it."""
     check_mode(mode)
-    n = len(directional_lights(scene))
-    return CLIENT if mode == CLIENT and 0 < n <= int(settings()["max_lights"]) else SAMPLE
+    return CLIENT if mode == CLIENT and client_draws(scene) else SAMPLE
+
+
+def kernel_tag(mode: str) -> str:
+    """What a radiance kernel's key gets for `mode`: nothing for the paper's sample."""
+    return "" if mode == SAMPLE else f"/sun-{mode}"
 
 
 def _make_class(mi):
@@ -151,5 +160,5 @@ def direct_sun(scene, mi_scene, position: np.ndarray, normal: np.ndarray, hit: n
     return total.astype(np.float32)
 
 
-__all__ = ["CLIENT", "INTEGRATOR", "SAMPLE", "check_mode", "effective", "direct_sun", "directional_lights", "modes",
+__all__ = ["CLIENT", "INTEGRATOR", "SAMPLE", "check_mode", "client_draws", "effective", "kernel_tag", "direct_sun", "directional_lights", "modes",
            "radiance_spec", "register", "settings", "visibility"]
